@@ -1,0 +1,1 @@
+"""Metrics and figures computed from a run's tables."""

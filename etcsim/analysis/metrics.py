@@ -1,0 +1,67 @@
+"""Metrics of a run, from its event log and its sampled signals (Arrow tables)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from etcsim.engine.topology import Topology
+
+__all__ = ["disagreement", "event_summary", "inter_event_times", "signal_matrix", "xi_norm"]
+
+
+def signal_matrix(signals: pa.Table, name: str, n_agents: int) -> tuple[np.ndarray, np.ndarray]:
+    """Times (k,) and values (k, N, d) of the vector signal `name` (columns name_1..name_d)."""
+    columns = sorted(
+        (c for c in signals.column_names if c.rsplit("_", 1)[0] == name and c[-1].isdigit()),
+        key=lambda c: int(c.rsplit("_", 1)[1]),
+    )
+    t = signals.column("t").to_numpy()
+    agent = signals.column("agent").to_numpy()
+    k = len(t) // n_agents
+    if k * n_agents != len(t) or not np.array_equal(agent, np.tile(np.arange(1, n_agents + 1), k)):
+        raise ValueError("signals are not on one common grid for every agent")
+    values = np.stack([signals.column(c).to_numpy() for c in columns], axis=-1)
+    return t[::n_agents], values.reshape(k, n_agents, len(columns))
+
+
+def disagreement(x: np.ndarray, topology: Topology) -> np.ndarray:
+    """V(t) = sum over graph edges {i, j} of ||x_i - x_j|| (spec 02 §7); x shape (k, N, d)."""
+    pairs = topology.undirected_pairs()
+    return sum(np.linalg.norm(x[:, i] - x[:, j], axis=-1) for i, j in pairs)
+
+
+def xi_norm(x: np.ndarray, topology: Topology) -> np.ndarray:
+    """||xi(t)|| with xi_i = x_i - sum_j r_j x_j (2.32); x shape (k, N, d)."""
+    r = topology.left_eigenvector()
+    centre = np.einsum("j,kjd->kd", r, x)
+    return np.linalg.norm((x - centre[:, None, :]).reshape(len(x), -1), axis=1)
+
+
+def inter_event_times(events: pa.Table, agent: int) -> np.ndarray:
+    """Gaps between consecutive broadcasts of `agent` (1-based); [t0, t_1] is not counted."""
+    mask = pc.and_(
+        pc.equal(events.column("kind"), "broadcast"), pc.equal(events.column("agent"), agent)
+    )
+    return np.diff(np.sort(events.filter(mask).column("t").to_numpy()))
+
+
+def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:
+    """Totals and per-agent counts: broadcasts sent, deliveries and drops at the receiver."""
+    kind = events.column("kind").to_numpy(zero_copy_only=False)
+    agent = events.column("agent").to_numpy()
+    totals = {name: int(np.sum(kind == k)) for name, k in
+              (("broadcasts", "broadcast"), ("deliveries", "deliver"), ("drops", "drop"),
+               ("stale", "stale"))}  # fmt: skip
+    agents = {}
+    for i in range(1, n_agents + 1):
+        iet = inter_event_times(events, i)
+        agents[str(i)] = {
+            "broadcasts": int(np.sum((kind == "broadcast") & (agent == i))),
+            "deliveries": int(np.sum((kind == "deliver") & (agent == i))),
+            "drops": int(np.sum((kind == "drop") & (agent == i))),
+            "iet_min": float(iet.min()) if iet.size else None,
+            "iet_mean": float(iet.mean()) if iet.size else None,
+        }
+    return totals, agents

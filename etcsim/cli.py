@@ -1,0 +1,112 @@
+"""Command-line interface: ``etcsim run | validate | list``.
+
+Deliberate errors (`EtcsimError`) print one line and exit with status 2 for bad input
+(`ScenarioError`) and 1 otherwise; anything else is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from etcsim.errors import EtcsimError, ScenarioError
+
+__all__ = ["main", "shipped_scenarios"]
+
+_CHECKOUT_SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def shipped_scenarios() -> list[Path]:
+    """Scenario files in ./scenarios and in the checkout etcsim was installed from."""
+    seen, found = set(), []
+    for folder in (Path.cwd() / "scenarios", _CHECKOUT_SCENARIOS):
+        for path in sorted(folder.glob("*.yaml")) if folder.is_dir() else ():
+            if path.resolve() not in seen:
+                seen.add(path.resolve())
+                found.append(path)
+    return found
+
+
+def _resolve(name: str) -> Path:
+    path = Path(name)
+    if path.exists() or path.suffix:
+        return path
+    for candidate in shipped_scenarios():
+        if candidate.stem == name:
+            return candidate
+    return path
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="etcsim", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scenario and write its run folder")
+    run.add_argument("scenario", help="scenario file, or the name of a shipped scenario")
+    run.add_argument("--out", type=Path, help="run folder (default runs/<scenario name>)")
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V",
+                     help="override a scenario key, e.g. --set rendezvous.gain=2")  # fmt: skip
+    run.add_argument("--seed", type=int, help="root seed, replacing the scenario's")
+    run.add_argument("--plot", action="store_true", help="also draw the figures")
+    val = sub.add_parser("validate", help="check a scenario file and print it resolved")
+    val.add_argument("scenario")
+    val.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
+    sub.add_parser("list", help="list the shipped scenarios")
+    return parser
+
+
+def _cmd_run(args) -> int:
+    from tqdm import tqdm
+
+    from etcsim.results import write_run
+    from etcsim.runner import simulate
+    from etcsim.scenario import load_scenario
+
+    scenario = load_scenario(_resolve(args.scenario), args.overrides, args.seed)
+    out = args.out or Path("runs") / scenario.name
+    start = time.perf_counter()
+    bar_format = "{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]"
+    # delay: the bar appears only on runs longer than a few seconds.
+    with tqdm(
+        total=scenario.horizon, delay=2.0, file=sys.stderr, leave=False, bar_format=bar_format
+    ) as bar:
+        result = simulate(scenario, progress=lambda t: bar.update(t - bar.n))
+    write_run(result, out, plot=args.plot)
+    totals = result.summary["totals"]
+    print(
+        f"{scenario.name}: {totals['broadcasts']} broadcasts, {totals['deliveries']} deliveries, "
+        f"{totals['drops']} drops in {time.perf_counter() - start:.2f} s -> {out}"
+    )
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from etcsim.scenario import dump_scenario, load_scenario
+
+    sys.stdout.write(dump_scenario(load_scenario(_resolve(args.scenario), args.overrides)))
+    return 0
+
+
+def _cmd_list(args) -> int:
+    import yaml
+
+    for path in shipped_scenarios():
+        data = yaml.safe_load(path.read_text()) or {}
+        print(f"{path.stem:32s} {data.get('model', '?'):12s} {data.get('description', '')}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``etcsim`` console script; returns the exit status."""
+    args = _parser().parse_args(argv)
+    command = {"run": _cmd_run, "validate": _cmd_validate, "list": _cmd_list}[args.command]
+    try:
+        return command(args)
+    except ScenarioError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    except EtcsimError as exc:
+        print(exc, file=sys.stderr)
+        return 1

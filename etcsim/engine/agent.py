@@ -1,0 +1,264 @@
+"""`HybridAgent`: the simpy process that drives one behaviour between discontinuities.
+
+The loop (design §3): restart at the current instant, propagate the local state to the first
+trigger crossing, the next tick, the next sampling instant or the look-ahead cap, then wait
+until that instant or an earlier arrival; evaluate the dense segment at the wake-up time and
+restart there.
+
+Same-instant order, imposed by the engine through simpy event priorities (simpy alone orders
+ties by scheduling order): topology changes, then deliveries, then the agents' own triggers,
+then ticks, then plain re-plans; within each class, by agent id. At every restart the agent
+applies, in this order, the deliveries that have arrived (by arrival order), then every trigger
+whose function is already ``>= -trigger_tol`` (a crossing detector misses one satisfied at the
+segment start, spec 02 §4.6), then a due tick, re-testing the triggers after each reset.
+
+The agent keeps exactly one pending wake-up event (its *gate*) and never a pending store ``get``,
+so no request can swallow a message (style C11). A planned wake-up that an arrival overtook
+stays in simpy's heap until it falls due and is then ignored; such stale alarms are counted.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import simpy
+
+from etcsim.engine.behaviour import Behaviour, Reset, next_multiple
+from etcsim.engine.channel import Delivery
+from etcsim.engine.integrate import LtiPropagator, Segment, propagate_ode
+from etcsim.errors import ZenoError
+
+__all__ = ["HybridAgent", "Priority", "Wake"]
+
+
+class Priority:
+    """Classes of same-instant events, lowest first; `of` adds the agent id as tie-break."""
+
+    TOPOLOGY, DELIVERY, TRIGGER, TICK, REPLAN, END = range(1, 7)
+    _SPAN = 1 << 24
+
+    @classmethod
+    def of(cls, klass: int, agent: int) -> int:
+        """simpy priority of class `klass` for `agent` (0-based)."""
+        return klass * cls._SPAN + agent
+
+
+class Wake(simpy.Event):
+    """An event the engine schedules itself at a chosen priority.
+
+    NOTE: simpy's `Timeout` is built the same way (set ``_ok``/``_value``, then
+    ``env.schedule``); the public ``succeed`` always uses priority NORMAL, which would let
+    simpy's insertion order, not the engine, decide same-instant ties.
+    """
+
+    def fire(self, priority: int, delay: float = 0.0, value=None) -> None:
+        """Schedule this event `delay` seconds from now with `priority`."""
+        self._ok = True
+        self._value = value
+        self.env.schedule(self, priority, delay)
+
+
+class HybridAgent:
+    """Runs one `Behaviour` as a simpy process; see the module docstring for the loop.
+
+    Parameters
+    ----------
+    sim : Simulation
+        The owning simulation (clock, channel, trace, settings).
+    behaviour : Behaviour
+        The passive mechanism object.
+    """
+
+    def __init__(self, sim, behaviour: Behaviour) -> None:
+        self.sim = sim
+        self.behaviour = behaviour
+        self.index = behaviour.agent
+        self.inbox: list = []
+        self.finished = False
+        self._gate: Wake | None = None
+        self._alarm: Wake | None = None
+        self._alarm_priority = 0
+        self._seg: Segment | None = None
+        self._z = np.array(behaviour.z0, dtype=float)
+        self._last_seq: dict[int, int] = {}
+        self._fired: dict[int, tuple[float, int]] = {}
+        triggers = behaviour.triggers
+        self._exact = [k for k, tr in enumerate(triggers) if tr.mode == "exact"]
+        self._sampled = [k for k, tr in enumerate(triggers) if tr.mode == "sampled"]
+        t0 = sim.env.now
+        self._next_sample = {k: next_multiple(t0, triggers[k].period) for k in self._sampled}
+        self._next_tick = behaviour.next_tick(t0)
+        self._lti_key = None
+        self._lti: LtiPropagator | None = None
+
+    # --- called by the simulation ---------------------------------------------------------
+
+    def state_at(self, t: float) -> np.ndarray:
+        """The local state at `t` (within the current segment)."""
+        return self._seg(t) if self._seg is not None and t > self._seg.t0 else self._z
+
+    def receive(self, delivery: Delivery) -> None:
+        """A message arrives now: queue it and wake the agent at delivery priority."""
+        self.sim.trace.deliver(delivery)
+        if not self.finished:
+            self.inbox.append(delivery)
+            self._wake(Priority.DELIVERY)
+
+    def notify_topology(self, adjacency: np.ndarray) -> None:
+        """The topology changes now: queue the new adjacency and wake the agent."""
+        if not self.finished:
+            self.inbox.append(adjacency)
+            self._wake(Priority.TOPOLOGY)
+
+    def _wake(self, klass: int) -> None:
+        if self._gate is not None and not self._gate.triggered:
+            self._gate.fire(Priority.of(klass, self.index), value=None)
+
+    def _on_alarm(self, event: Wake) -> None:
+        if event is not self._alarm:
+            self.sim.trace.counters["stale_alarms"] += 1
+        elif not self._gate.triggered:
+            self._gate.fire(self._alarm_priority, value=event.value)
+
+    # --- the process ------------------------------------------------------------------------
+
+    def run(self):
+        """The simpy process generator."""
+        env, sim = self.sim.env, self.sim
+        t, z, forced = env.now, self._z, None
+        while True:
+            z = self._restart(t, z, forced)
+            self._z, self._seg = z, None
+            if t >= sim.t_end - sim.solver.time_tol:
+                self._record_point(t, z)
+                self.finished = True
+                return
+            seg, klass = self._plan(t, z)
+            self._seg = seg
+            self._gate = Wake(env)
+            self._arm(seg.t1, klass)
+            planned = yield self._gate
+            t_new = planned if planned is not None else env.now
+            forced = seg.which if planned is not None else None
+            self._record_segment(seg, t, t_new)
+            z = seg(t_new) if t_new > t else z
+            t = t_new
+
+    def _arm(self, t_wake: float, klass: int) -> None:
+        alarm = Wake(self.sim.env)
+        alarm.callbacks.append(self._on_alarm)
+        self._alarm = alarm
+        self._alarm_priority = Priority.of(klass, self.index)
+        alarm.fire(self._alarm_priority, self.sim.delay_until(t_wake, self.index), value=t_wake)
+
+    def _plan(self, t: float, z: np.ndarray) -> tuple[Segment, int]:
+        sim, b = self.sim, self.behaviour
+        t_sample = min(self._next_sample.values(), default=math.inf)
+        t_stop = min(sim.t_end, t + sim.solver.lookahead, self._next_tick, t_sample)
+        exact = [b.triggers[k] for k in self._exact]
+        lti = b.lti()
+        if lti is not None:
+            if lti is not self._lti_key:
+                self._lti_key, self._lti = lti, LtiPropagator(lti, sim.solver.lti_scan_step)
+            seg = self._lti.propagate(t, z, t_stop, exact)
+        else:
+            s = sim.solver
+            seg = propagate_ode(
+                b.derivative, t, z, t_stop, exact, rtol=s.rtol, atol=s.atol, method=s.method
+            )
+        counters = sim.trace.counters
+        counters["segments"] += 1
+        counters["nfev"] += seg.nfev
+        counters["roots"] += seg.n_roots
+        if seg.which is not None:
+            seg.which = self._exact[seg.which]
+            return seg, Priority.TRIGGER
+        if seg.t1 in (self._next_tick, t_sample):
+            return seg, Priority.TICK
+        return seg, Priority.REPLAN
+
+    # --- restart: deliveries, triggers, ticks at one instant --------------------------------
+
+    def _restart(self, t: float, z: np.ndarray, forced: int | None) -> np.ndarray:
+        b, tol = self.behaviour, self.sim.solver.time_tol
+        for item in self.inbox:
+            if isinstance(item, Delivery):
+                if not self._accept(item):
+                    continue
+                z = self._apply(t, b.on_message(t, z, item.msg))
+            else:
+                z = self._apply(t, b.on_topology(t, z, item))
+        self.inbox.clear()
+        due = [k for k in self._sampled if self._next_sample[k] <= t + tol]
+        for k in due:
+            self._next_sample[k] = next_multiple(t, b.triggers[k].period)
+        while True:
+            z, forced, due = self._fire_triggers(t, z, forced, due)
+            if self._next_tick <= t + tol:
+                self._next_tick = b.next_tick(t)
+                z = self._apply(t, b.on_tick(t, z))
+                continue
+            return z
+
+    def _fire_triggers(self, t, z, forced, due):
+        b, solver = self.behaviour, self.sim.solver
+        while True:
+            fire = None
+            if forced is not None:
+                fire, forced = forced, None
+            else:
+                for k in self._exact:
+                    if float(b.triggers[k].g(t, z)) >= -solver.trigger_tol:
+                        fire = k
+                        break
+                else:
+                    for k in due:
+                        if float(b.triggers[k].g(t, z)) >= 0.0:
+                            fire = k
+                            due = [d for d in due if d != k]
+                            break
+            if fire is None:
+                return z, None, []
+            self._count_firing(t, z, fire)
+            z = self._apply(t, b.on_trigger(t, z, b.triggers[fire].name))
+
+    def _count_firing(self, t: float, z: np.ndarray, k: int) -> None:
+        solver = self.sim.solver
+        t_last, count = self._fired.get(k, (-math.inf, 0))
+        count = count + 1 if t - t_last <= solver.zeno_window else 1
+        self._fired[k] = (t, count)
+        if count > solver.zeno_max_refires:
+            trig = self.behaviour.triggers[k]
+            raise ZenoError(self.index + 1, t, trig.name, float(trig.g(t, z)), count)
+
+    def _accept(self, delivery: Delivery) -> bool:
+        msg = delivery.msg
+        last = self._last_seq.get(msg.src, 0)
+        if self.sim.channel.spec.policy == "apply_newest" and msg.seq <= last:
+            self.sim.trace.stale(delivery)
+            return False
+        self._last_seq[msg.src] = max(last, msg.seq)
+        return True
+
+    def _apply(self, t: float, reset: Reset) -> np.ndarray:
+        for out in reset.outbox:
+            self.sim.broadcast(self.index, t, out)
+        return np.asarray(reset.z, dtype=float)
+
+    # --- signals on the output grid ----------------------------------------------------------
+
+    def _record_segment(self, seg: Segment, t_a: float, t_b: float) -> None:
+        dt = self.sim.output_dt
+        k_lo = math.ceil(t_a / dt - 1e-9)
+        k_hi = math.ceil(t_b / dt - 1e-9)
+        if k_hi > k_lo:
+            times = np.arange(k_lo, k_hi) * dt
+            self._emit(times, seg(times))
+
+    def _record_point(self, t: float, z: np.ndarray) -> None:
+        self._emit(np.array([t]), z[:, None])
+
+    def _emit(self, times: np.ndarray, states: np.ndarray) -> None:
+        for agent, columns in self.behaviour.sample(times, states).items():
+            self.sim.trace.sample(agent, times, columns)

@@ -1,0 +1,45 @@
+"""Engine settings read from the scenario: numerical tolerances and trigger monitoring."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from etcsim.config import config, param
+
+__all__ = ["MonitoringSpec", "SolverSpec"]
+
+
+@config
+class SolverSpec:
+    """Numerical settings of the segment propagators and of the engine's time guards."""
+
+    rtol: float = param(1e-9, doc="relative tolerance of solve_ivp segments", gt=0.0)
+    atol: float = param(1e-11, doc="absolute tolerance of solve_ivp segments", gt=0.0)
+    method: Literal["RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = param(
+        "RK45", doc="solve_ivp method of nonlinear segments"
+    )
+    lookahead: float = param(1.0, doc="longest segment before the agent re-plans, in s", gt=0.0)
+    lti_scan_step: float = param(
+        0.01, doc="grid step of the trigger scan on exact LTI segments, in s", gt=0.0
+    )
+    trigger_tol: float = param(
+        1e-9, doc="a trigger with g >= -trigger_tol at a restart instant fires", ge=0.0
+    )
+    time_tol: float = param(
+        1e-12, doc="scheduling this far into the past is clamped to now, further raises", ge=0.0
+    )
+    zeno_max_refires: int = param(
+        10, doc="firings of one trigger at one instant before the run stops (Zeno)", ge=1
+    )
+    zeno_window: float = param(1e-9, doc="firings closer than this count as one instant, s", ge=0.0)
+
+
+@config
+class MonitoringSpec:
+    """How triggers are monitored: exactly (M1) or every Ts seconds (M2, spec 02 §4.6)."""
+
+    mode: Literal["exact", "sampled"] = param("exact", doc="exact (root finding) or sampled")
+    Ts: float = param(1e-3, doc="sampling period of sampled monitoring, in s", gt=0.0)
+    zoh_control: bool = param(
+        False, doc="in sampled mode, also update the control only every Ts and hold it"
+    )

@@ -1,0 +1,181 @@
+"""Communication topology: weighted digraphs from an adjacency matrix, an edge list or networkx.
+
+Convention (spec 02 §1): ``adjacency[i, j] > 0`` iff agent ``i`` receives from agent ``j``, so
+row ``i`` lists the senders agent ``i`` listens to. Agent ids in scenario files are 1-based;
+every array here is 0-based.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+import scipy.linalg
+
+from etcsim.config import config, param
+
+__all__ = ["GraphSpec", "Topology", "TopologyEvent"]
+
+
+@config
+class GraphSpec:
+    """The graph: exactly one of ``adjacency``, ``edges`` or ``generator``.
+
+    ``edges`` entries are ``[src, dst]`` or ``[src, dst, weight]`` with 1-based ids; with
+    ``directed: false`` every edge carries messages both ways. ``generator`` names a networkx
+    graph generator called with ``params``.
+    """
+
+    adjacency: tuple[tuple[float, ...], ...] | None = param(
+        None, doc="adjacency matrix, row i = receiver i, entry j = weight of sender j"
+    )
+    edges: tuple[tuple[float, ...], ...] | None = param(
+        None, doc="edge list [[src, dst], ...] or [[src, dst, weight], ...], 1-based ids"
+    )
+    nodes: int | None = param(None, doc="number of agents for an edge list (default: largest id)")
+    generator: str | None = param(None, doc="networkx generator name, e.g. cycle_graph")
+    params: dict | None = param(None, doc="keyword arguments of the networkx generator")
+    directed: bool = param(False, doc="edges and generated graphs are directed")
+
+    def check(self) -> list[tuple[str, str]]:
+        """Cross-field checks: exactly one graph source, well-formed entries."""
+        given = [k for k in ("adjacency", "edges", "generator") if getattr(self, k) is not None]
+        if len(given) != 1:
+            return [("", f"expected exactly one of adjacency, edges, generator; found {given}")]
+        errors = []
+        if self.adjacency is not None:
+            n = len(self.adjacency)
+            for i, row in enumerate(self.adjacency):
+                if len(row) != n:
+                    errors.append((f"adjacency.{i}", f"expected {n} entries, found {len(row)}"))
+                elif any(w < 0 for w in row):
+                    errors.append((f"adjacency.{i}", "expected non-negative weights"))
+                elif row[i] != 0:
+                    errors.append((f"adjacency.{i}.{i}", "expected 0 (no self-loops)"))
+        if self.edges is not None:
+            n = self.nodes or max((int(e[k]) for e in self.edges for k in (0, 1)), default=0)
+            for k, e in enumerate(self.edges):
+                if len(e) not in (2, 3):
+                    errors.append((f"edges.{k}", f"expected [src, dst(, weight)], found {list(e)}"))
+                elif not all(float(v).is_integer() and 1 <= v <= n for v in e[:2]) or e[0] == e[1]:
+                    errors.append(
+                        (f"edges.{k}", f"expected two distinct ids in 1..{n}, found {list(e[:2])}")
+                    )
+                elif len(e) == 3 and e[2] <= 0:
+                    errors.append((f"edges.{k}.2", f"expected a positive weight, found {e[2]}"))
+        if self.generator is not None:
+            fn = getattr(nx, self.generator, None)
+            if not callable(fn):
+                errors.append(
+                    ("generator", f"expected a networkx generator, found {self.generator!r}")
+                )
+        return errors
+
+
+@config
+class TopologyEvent:
+    """A scheduled topology change: from time ``t`` on, the graph is ``graph``."""
+
+    t: float = param(doc="instant of the change, in s", ge=0.0)
+    graph: GraphSpec = param(doc="the graph from then on (same number of agents)")
+
+
+@dataclass(frozen=True)
+class Topology:
+    """A weighted digraph held as its adjacency matrix (row = receiver).
+
+    Parameters
+    ----------
+    adjacency : ndarray, shape (N, N)
+        ``adjacency[i, j]`` is the weight with which agent i hears agent j.
+    """
+
+    adjacency: np.ndarray
+
+    @classmethod
+    def from_spec(cls, spec: GraphSpec, seed: np.random.SeedSequence | None = None) -> Topology:
+        """Build from a validated `GraphSpec`; `seed` feeds random networkx generators."""
+        if spec.adjacency is not None:
+            return cls(np.array(spec.adjacency, dtype=float))
+        if spec.edges is not None:
+            return cls.from_edges(spec.edges, spec.nodes, directed=spec.directed)
+        return cls.from_networkx(
+            spec.generator, spec.params or {}, directed=spec.directed, seed=seed
+        )
+
+    @classmethod
+    def from_edges(
+        cls, edges: Sequence[Sequence[float]], nodes: int | None = None, *, directed: bool
+    ) -> Topology:
+        """From ``[src, dst(, weight)]`` rows with 1-based ids."""
+        n = nodes or max(int(max(e[0], e[1])) for e in edges)
+        adj = np.zeros((n, n))
+        for e in edges:
+            src, dst, w = int(e[0]) - 1, int(e[1]) - 1, float(e[2]) if len(e) == 3 else 1.0
+            adj[dst, src] = w
+            if not directed:
+                adj[src, dst] = w
+        return cls(adj)
+
+    @classmethod
+    def from_networkx(
+        cls, name: str, params: dict, *, directed: bool, seed: np.random.SeedSequence | None = None
+    ) -> Topology:
+        """From a networkx generator; an edge ``u -> v`` means v receives from u."""
+        fn = getattr(nx, name)
+        kwargs = dict(params)
+        accepts = inspect.signature(fn).parameters
+        if "seed" in accepts and "seed" not in kwargs and seed is not None:
+            kwargs["seed"] = int(seed.generate_state(1)[0])
+        if "directed" in accepts and "directed" not in kwargs:
+            kwargs["directed"] = directed
+        graph = nx.convert_node_labels_to_integers(fn(**kwargs), ordering="sorted")
+        if not directed:
+            graph = graph.to_undirected()
+        adj = nx.to_numpy_array(graph, nodelist=sorted(graph.nodes), weight="weight").T
+        np.fill_diagonal(adj, 0.0)
+        return cls(adj)
+
+    @property
+    def n(self) -> int:
+        """Number of agents N."""
+        return self.adjacency.shape[0]
+
+    def in_neighbours(self, i: int) -> np.ndarray:
+        """Agents that `i` receives from (0-based), sorted."""
+        return np.flatnonzero(self.adjacency[i] > 0)
+
+    def out_neighbours(self, i: int) -> np.ndarray:
+        """Agents that receive `i`'s broadcasts (0-based), sorted."""
+        return np.flatnonzero(self.adjacency[:, i] > 0)
+
+    def laplacian(self) -> np.ndarray:
+        """L = D_in - Adj (spec 02 §1); L 1 = 0."""
+        return np.diag(self.adjacency.sum(axis=1)) - self.adjacency
+
+    def is_strongly_connected(self) -> bool:
+        """A directed path joins every ordered pair of agents."""
+        graph = nx.from_numpy_array(self.adjacency.T > 0, create_using=nx.DiGraph)
+        return nx.is_strongly_connected(graph)
+
+    def is_balanced(self, tol: float = 1e-12) -> bool:
+        """In-degree equals out-degree at every node (1^T L = 0)."""
+        return bool(np.allclose(self.adjacency.sum(axis=1), self.adjacency.sum(axis=0), atol=tol))
+
+    def left_eigenvector(self) -> np.ndarray:
+        """Lemma 2.1: r > 0 with r^T L = 0 and sum(r) = 1, for a strongly connected graph."""
+        null = scipy.linalg.null_space(self.laplacian().T)
+        if null.shape[1] != 1:
+            raise ValueError(f"graph is not strongly connected: dim null(L^T) = {null.shape[1]}")
+        r = null[:, 0] / null[:, 0].sum()
+        if np.any(r <= 0):
+            raise ValueError("graph is not strongly connected: left eigenvector has r_i <= 0")
+        return r
+
+    def undirected_pairs(self) -> list[tuple[int, int]]:
+        """Unordered pairs {i, j}, i < j, joined by an edge in either direction."""
+        a = (self.adjacency > 0) | (self.adjacency.T > 0)
+        return [(i, j) for i in range(self.n) for j in range(i + 1, self.n) if a[i, j]]

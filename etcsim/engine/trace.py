@@ -1,0 +1,96 @@
+"""Append-only columnar logs of a run: the event log and the sampled signals.
+
+Nothing here knows about simpy. Agent ids are stored 1-based, as in scenario files and the
+thesis; ``peer`` is null where an event has none (a broadcast).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+import pyarrow as pa
+
+from etcsim.engine.channel import Delivery, Drop, Message
+
+__all__ = ["EVENT_KINDS", "Trace"]
+
+EVENT_KINDS = ("broadcast", "deliver", "drop", "stale")
+
+_EVENT_SCHEMA = pa.schema(
+    [
+        ("t", pa.float64()),
+        ("kind", pa.string()),
+        ("agent", pa.int32()),
+        ("peer", pa.int32()),
+        ("seq", pa.int64()),
+        ("t_sent", pa.float64()),
+        ("msg_kind", pa.string()),
+        ("reason", pa.string()),
+    ]
+)
+
+
+class Trace:
+    """Collects events and signal samples during a run, then hands out Arrow tables."""
+
+    def __init__(self) -> None:
+        self._events: dict[str, list] = {name: [] for name in _EVENT_SCHEMA.names}
+        self._signals: dict[int, list[tuple[np.ndarray, dict[str, np.ndarray]]]] = defaultdict(list)
+        self.counters: dict[str, int] = defaultdict(int)
+
+    def _event(self, t, kind, agent, peer, msg: Message, reason=None) -> None:
+        ev = self._events
+        ev["t"].append(float(t))
+        ev["kind"].append(kind)
+        ev["agent"].append(agent + 1)
+        ev["peer"].append(None if peer is None else peer + 1)
+        ev["seq"].append(msg.seq)
+        ev["t_sent"].append(msg.t_sent)
+        ev["msg_kind"].append(msg.kind)
+        ev["reason"].append(reason)
+
+    def broadcast(self, msg: Message) -> None:
+        """Log one broadcast, whatever the number of receivers."""
+        self._event(msg.t_sent, "broadcast", msg.src, None, msg)
+
+    def deliver(self, delivery: Delivery) -> None:
+        """Log the arrival of a message at one receiver."""
+        self._event(delivery.t_recv, "deliver", delivery.dst, delivery.msg.src, delivery.msg)
+
+    def drop(self, drop: Drop) -> None:
+        """Log a message lost on one link, at its send time."""
+        self._event(drop.msg.t_sent, "drop", drop.dst, drop.msg.src, drop.msg, drop.reason)
+
+    def stale(self, delivery: Delivery) -> None:
+        """Log a delivered message that the receiver policy discarded as stale."""
+        self._event(delivery.t_recv, "stale", delivery.dst, delivery.msg.src, delivery.msg, "stale")
+
+    def sample(self, agent: int, t: np.ndarray, columns: dict[str, np.ndarray]) -> None:
+        """Record signal columns (each shape (k,) or (k, d)) of `agent` at times `t` (k,)."""
+        if len(t):
+            self._signals[agent].append((np.asarray(t, dtype=float), columns))
+
+    def events_table(self) -> pa.Table:
+        """The event log, in the order events happened."""
+        return pa.table(self._events, schema=_EVENT_SCHEMA)
+
+    def signals_table(self) -> pa.Table:
+        """Signals on the output grid, one row per (t, agent), sorted by t then agent."""
+        if not self._signals:
+            return pa.table({"t": pa.array([], pa.float64()), "agent": pa.array([], pa.int32())})
+        parts: dict[str, list[np.ndarray]] = defaultdict(list)
+        for agent in sorted(self._signals):
+            for t, columns in self._signals[agent]:
+                parts["t"].append(t)
+                parts["agent"].append(np.full(len(t), agent + 1, dtype=np.int32))
+                for name, values in columns.items():
+                    values = np.asarray(values, dtype=float)
+                    if values.ndim == 1:
+                        parts[name].append(values)
+                    else:
+                        for d in range(values.shape[1]):
+                            parts[f"{name}_{d + 1}"].append(values[:, d])
+        data = {name: np.concatenate(chunks) for name, chunks in parts.items()}
+        order = np.lexsort((data["agent"], data["t"]))
+        return pa.table({name: values[order] for name, values in data.items()})

@@ -1,0 +1,69 @@
+"""The exception hierarchy: every error etcsim raises on purpose derives from `EtcsimError`.
+
+The CLI catches `EtcsimError` only. `ScenarioError` exits with status 2, every other subclass
+with status 1; anything else is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+__all__ = ["EtcsimError", "ScenarioError", "SchedulingError", "ZenoError"]
+
+
+class EtcsimError(Exception):
+    """Base of every error raised on purpose; ``str()`` is one line starting with ``error:``."""
+
+    def __str__(self) -> str:
+        return f"error: {self.args[0] if self.args else ''}"
+
+
+class ScenarioError(EtcsimError, ValueError):
+    """Bad scenario input: names the file, the dotted key path and what was expected.
+
+    Parameters
+    ----------
+    file : str
+        The scenario file (or ``<command line>`` for an override).
+    key : str
+        Dotted key path of the offending entry; empty for whole-file problems.
+    message : str
+        What was expected and what was found.
+    """
+
+    def __init__(self, file: str, key: str, message: str) -> None:
+        super().__init__(file, key, message)
+        self.file = file
+        self.key = key
+        self.message = message
+
+    def __str__(self) -> str:
+        where = f"{self.file}: {self.key}" if self.key else self.file
+        return f"error: {where}: {self.message}"
+
+
+class SchedulingError(EtcsimError, RuntimeError):
+    """Time would run backwards, or the engine's tie order was broken."""
+
+
+class ZenoError(SchedulingError):
+    """A trigger re-fired at the same instant more often than allowed.
+
+    Parameters
+    ----------
+    agent : int
+        The agent's 1-based id.
+    t : float
+        The instant, in seconds.
+    trigger : str
+        The trigger's name.
+    value : float
+        The trigger function's value after the last reset.
+    count : int
+        How many times it fired at that instant.
+    """
+
+    def __init__(self, agent: int, t: float, trigger: str, value: float, count: int) -> None:
+        super().__init__(
+            f"zeno: agent {agent} fired trigger '{trigger}' {count} times at t={t:.12g} s "
+            f"(trigger value {value:.3g} after the last reset)"
+        )
+        self.agent, self.t, self.trigger, self.value = agent, t, trigger, value

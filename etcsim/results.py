@@ -1,0 +1,65 @@
+"""The run folder, written atomically.
+
+Layout (the contract later tools read)::
+
+    DIR/scenario.resolved.yaml   the fully resolved scenario; ``etcsim run`` accepts it as is
+    DIR/events.parquet           t, kind (broadcast/deliver/drop/stale), agent, peer, seq, ...
+    DIR/signals.parquet          t, agent and the mechanism's signals on the output grid
+    DIR/summary.json             totals, per-agent counts and inter-event times, metrics
+    DIR/figures/*.png            with --plot
+
+Everything is written into a hidden sibling folder that is renamed into place at the end, so
+an interrupted run never leaves a folder that looks complete, and a previous folder of the same
+name survives until the new one is whole.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pyarrow.parquet as pq
+
+from etcsim.models import MODELS
+from etcsim.runner import RunResult
+from etcsim.scenario.loader import dump_scenario
+
+__all__ = ["write_run"]
+
+
+def write_run(result: RunResult, out: Path, *, plot: bool = False) -> Path:
+    """Write the run folder of `result` at `out`, atomically; returns `out`."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        (tmp / "scenario.resolved.yaml").write_text(dump_scenario(result.scenario))
+        pq.write_table(result.events, tmp / "events.parquet")
+        pq.write_table(result.signals, tmp / "signals.parquet")
+        if plot:
+            figures = tmp / "figures"
+            figures.mkdir()
+            MODELS[result.scenario.model].figures(
+                result.scenario, result.topology, result.events, result.signals, figures
+            )
+        (tmp / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
+        _swap_into_place(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def _swap_into_place(tmp: Path, out: Path) -> None:
+    old = None
+    if out.exists():
+        old = out.parent / f".{out.name}.old-{os.getpid()}"
+        os.replace(out, old)
+    os.replace(tmp, out)
+    if old is not None:
+        shutil.rmtree(old)

@@ -1,0 +1,59 @@
+"""Run one scenario: build the topology and behaviours, simulate, compute the summary."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import pyarrow as pa
+
+from etcsim.analysis.metrics import event_summary
+from etcsim.engine.simulation import SeedTree, Simulation
+from etcsim.engine.topology import Topology
+from etcsim.models import MODELS
+from etcsim.scenario.schema import Scenario
+
+__all__ = ["RunResult", "simulate"]
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What one run produced: its tables and its summary."""
+
+    scenario: Scenario
+    topology: Topology
+    events: pa.Table
+    signals: pa.Table
+    summary: dict
+
+
+def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None) -> RunResult:
+    """Simulate `scenario` and summarise it (the contract of ``summary.json``)."""
+    mechanism = MODELS[scenario.model]
+    seeds = SeedTree(scenario.seed)
+    topology = Topology.from_spec(scenario.graph, seeds.sequence(SeedTree.TOPOLOGY, 0))
+    changes = [
+        (ev.t, Topology.from_spec(ev.graph, seeds.sequence(SeedTree.TOPOLOGY, k + 1)))
+        for k, ev in enumerate(scenario.topology_events)
+    ]
+    behaviours = mechanism.behaviours(
+        scenario, topology, [topology, *(tp for _, tp in changes)], seeds
+    )
+    sim = Simulation(
+        behaviours, topology, scenario.channel, scenario.solver, scenario.horizon, seeds,
+        scenario.output.dt, changes, progress,
+    )  # fmt: skip
+    trace = sim.run()
+    events, signals = trace.events_table(), trace.signals_table()
+    totals, agents = event_summary(events, topology.n)
+    summary = {
+        "scenario": scenario.name,
+        "model": scenario.model,
+        "seed": scenario.seed,
+        "t_end": scenario.horizon,
+        "totals": totals,
+        "agents": agents,
+        "metrics": mechanism.metrics(scenario, topology, events, signals),
+        "solver": dict(sorted(trace.counters.items())),
+    }
+    return RunResult(scenario, topology, events, signals, summary)

@@ -1,0 +1,156 @@
+"""Scenario files: YAML with ``extends:``, command-line overrides and validation."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from etcsim.errors import ScenarioError
+from etcsim.scenario.schema import Scenario
+from etcsim.scenario.typed import build, to_data
+
+__all__ = ["apply_overrides", "dump_scenario", "load_raw", "load_scenario", "parse_scenario"]
+
+OVERRIDE_FILE = "<command line>"
+
+
+def _read_yaml(path: Path) -> dict:
+    if not path.is_file():
+        raise ScenarioError(str(path), "", "file not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(str(path), "", f"invalid YAML: {where}{problem}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(str(path), "", "expected a UTF-8 text file") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ScenarioError(
+            str(path), "", f"expected a mapping at top level, found {type(data).__name__}"
+        )
+    return data
+
+
+def _merge(base: dict, child: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in child.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def load_raw(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict:
+    """Parsed YAML with ``extends:`` resolved (paths relative to the extending file).
+
+    Mappings merge recursively, the extending file winning; lists and scalars are replaced.
+    """
+    path = Path(path)
+    data = _read_yaml(path)
+    base_name = data.pop("extends", None)
+    if base_name is None:
+        return data
+    if not isinstance(base_name, str):
+        raise ScenarioError(str(path), "extends", f"expected a file name, found {base_name!r}")
+    base_path = (path.parent / base_name).resolve()
+    if base_path in _seen or base_path == path.resolve():
+        raise ScenarioError(str(path), "extends", f"expected no cycle, found {base_name} again")
+    if not base_path.is_file():
+        raise ScenarioError(str(path), "extends", f"expected an existing file, found {base_name}")
+    return _merge(load_raw(base_path, (*_seen, path.resolve())), data)
+
+
+def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
+    """Apply ``key.path=value`` overrides; values are parsed as YAML scalars or lists.
+
+    Integer path parts index into lists (``graph.edges.0=[1, 3]``).
+    """
+    data = copy.deepcopy(data)
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ScenarioError(OVERRIDE_FILE, item, "expected KEY.PATH=VALUE")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ScenarioError(
+                OVERRIDE_FILE, key, f"expected a YAML value, found {text!r}"
+            ) from None
+        node: Any = data
+        parts = key.split(".")
+        for depth, part in enumerate(parts):
+            last = depth == len(parts) - 1
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    where = ".".join(parts[: depth + 1])
+                    raise ScenarioError(
+                        OVERRIDE_FILE, where, f"expected a list index < {len(node)}"
+                    )
+                part = int(part)
+            elif not isinstance(node, dict):
+                where = ".".join(parts[:depth])
+                raise ScenarioError(OVERRIDE_FILE, where, "expected a mapping to set a key in")
+            if last:
+                node[part] = value
+            else:
+                if isinstance(node, dict) and not isinstance(node.get(part), dict | list):
+                    node[part] = {}
+                node = node[part]
+    return data
+
+
+def parse_scenario(data: dict, file: str) -> Scenario:
+    """Validate raw data into a `Scenario`, including the model's own section."""
+    from etcsim.models import MODELS
+
+    data = dict(data)
+    model = data.get("model")
+    if model not in MODELS:
+        found = "nothing" if model is None else repr(model)
+        raise ScenarioError(file, "model", f"expected one of {', '.join(MODELS)}, found {found}")
+    mechanism = MODELS[model]
+    section = data.pop(model, None)
+    scenario = build(Scenario, data, file)
+    params = build(mechanism.Params, section, file, model)
+    scenario = dataclasses.replace(scenario, params=params)
+    for key, message in mechanism.check(scenario):
+        raise ScenarioError(file, key, message)
+    return scenario
+
+
+def load_scenario(
+    path: str | Path, overrides: Sequence[str] = (), seed: int | None = None
+) -> Scenario:
+    """Load, extend, override and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML file.
+    overrides : sequence of str
+        ``key.path=value`` items, applied after ``extends:``.
+    seed : int, optional
+        Replaces the scenario's seed.
+    """
+    data = apply_overrides(load_raw(path), overrides)
+    if seed is not None:
+        data["seed"] = seed
+    return parse_scenario(data, str(path))
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The fully resolved scenario as YAML; loading it gives back an equal scenario."""
+    data = to_data(scenario)
+    data.pop("params")
+    data[scenario.model] = to_data(scenario.params)
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)

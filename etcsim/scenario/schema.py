@@ -1,0 +1,44 @@
+"""The scenario: engine-level settings common to every model, plus the model's own section.
+
+In YAML the model's section sits under a key equal to the model name, e.g. ``rendezvous:``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from etcsim.config import config, param
+from etcsim.engine.channel import ChannelSpec
+from etcsim.engine.settings import MonitoringSpec, SolverSpec
+from etcsim.engine.topology import GraphSpec, TopologyEvent
+
+__all__ = ["OutputSpec", "Scenario"]
+
+
+@config
+class OutputSpec:
+    """What a run records."""
+
+    dt: float = param(0.01, doc="step of the output grid of signals.parquet, in s", gt=0.0)
+
+
+@config
+class Scenario:
+    """A whole scenario file, validated."""
+
+    name: str = param(doc="scenario name, used for the default run folder")
+    model: str = param(doc="the mechanism, e.g. rendezvous; its section is the key of that name")
+    seed: int = param(0, doc="root seed of the run's SeedSequence tree", ge=0)
+    horizon: float = param(doc="simulated time span [0, horizon], in s", gt=0.0)
+    graph: GraphSpec = param(doc="communication graph")
+    channel: ChannelSpec = param(default_factory=ChannelSpec, doc="channel models")
+    monitoring: MonitoringSpec = param(default_factory=MonitoringSpec, doc="trigger monitoring")
+    solver: SolverSpec = param(default_factory=SolverSpec, doc="numerical settings")
+    output: OutputSpec = param(default_factory=OutputSpec, doc="output settings")
+    topology_events: tuple[TopologyEvent, ...] = param(
+        (), doc="scheduled topology changes [{t, graph}, ...]"
+    )
+    params: Any = dataclasses.field(
+        default=None, metadata={"doc": "the model's own section", "internal": True}
+    )

@@ -1,0 +1,5 @@
+# Stress case (spec 02 §8.2): square initial positions make agents trigger at the same instants.
+extends: rendezvous.yaml
+name: rendezvous_square
+rendezvous:
+  initial_positions: [[-5.0, 5.0], [5.0, 5.0], [5.0, -5.0], [-5.0, -5.0]]
