@@ -46,8 +46,14 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scenario and write its run folder")
     run.add_argument("scenario", help="scenario file, or the name of a shipped scenario")
     run.add_argument("--out", type=Path, help="run folder (default runs/<scenario name>)")
-    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V",
-                     help="override a scenario key, e.g. --set rendezvous.gain=2")  # fmt: skip
+    run.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="K=V",
+        help="override a scenario key, e.g. --set rendezvous.gain=2",
+    )
     run.add_argument("--seed", type=int, help="root seed, replacing the scenario's")
     run.add_argument("--plot", action="store_true", help="also draw the figures")
     val = sub.add_parser("validate", help="check a scenario file and print it resolved")

@@ -62,8 +62,12 @@ class ZenoError(SchedulingError):
     """
 
     def __init__(self, agent: int, t: float, trigger: str, value: float, count: int) -> None:
-        super().__init__(
-            f"zeno: agent {agent} fired trigger '{trigger}' {count} times at t={t:.12g} s "
-            f"(trigger value {value:.3g} after the last reset)"
+        # simpy re-raises a process's exception as type(exc)(*exc.args): keep args complete.
+        super().__init__(agent, t, trigger, value, count)
+        self.agent, self.t, self.trigger, self.value, self.count = agent, t, trigger, value, count
+
+    def __str__(self) -> str:
+        return (
+            f"error: zeno: agent {self.agent} fired trigger '{self.trigger}' {self.count} times "
+            f"at t={self.t:.12g} s (trigger value {self.value:.3g} after the last reset)"
         )
-        self.agent, self.t, self.trigger, self.value = agent, t, trigger, value

@@ -40,9 +40,16 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         scenario, topology, [topology, *(tp for _, tp in changes)], seeds
     )
     sim = Simulation(
-        behaviours, topology, scenario.channel, scenario.solver, scenario.horizon, seeds,
-        scenario.output.dt, changes, progress,
-    )  # fmt: skip
+        behaviours,
+        topology,
+        scenario.channel,
+        scenario.solver,
+        scenario.horizon,
+        seeds,
+        scenario.output.dt,
+        changes,
+        progress,
+    )
     trace = sim.run()
     events, signals = trace.events_table(), trace.signals_table()
     totals, agents = event_summary(events, topology.n)

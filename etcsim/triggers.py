@@ -25,7 +25,7 @@ class ConstantThreshold:
 
     def __call__(self, t: float | np.ndarray) -> np.ndarray:
         """Evaluate h at time(s) `t`."""
-        return np.full(np.shape(t), self.value)
+        return self.value if np.ndim(t) == 0 else np.full(np.shape(t), self.value)
 
     @property
     def lower(self) -> float:
@@ -84,4 +84,6 @@ def state_error(x: np.ndarray, x_hat: np.ndarray, h: np.ndarray) -> np.ndarray:
     ndarray, shape () or (k,)
         Negative while quiet; the agent broadcasts when it reaches zero.
     """
-    return np.linalg.norm(np.asarray(x) - np.asarray(x_hat), axis=0) - h
+    # NOTE: sqrt of a sum instead of np.linalg.norm: this runs at every root-finding step.
+    d = np.asarray(x) - np.asarray(x_hat)
+    return np.sqrt(np.einsum("i...,i...->...", d, d)) - h

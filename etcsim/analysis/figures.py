@@ -43,8 +43,13 @@ def plot_raster(events: pa.Table, n_agents: int, horizon: float, path: Path) -> 
     for i in range(1, n_agents + 1):
         ti = t[agent == i]
         ax.plot(ti, np.full(ti.size, i), "|", markersize=10, label=None)
-    ax.set(xlim=(0, horizon), ylim=(0.5, n_agents + 0.5), xlabel="t [s]", ylabel="agent",
-           title=f"Broadcasts ({t.size} in all)")  # fmt: skip
+    ax.set(
+        xlim=(0, horizon),
+        ylim=(0.5, n_agents + 0.5),
+        xlabel="t [s]",
+        ylabel="agent",
+        title=f"Broadcasts ({t.size} in all)",
+    )
     ax.set_yticks(range(1, n_agents + 1))
     return _save(fig, path)
 

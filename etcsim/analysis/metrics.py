@@ -51,9 +51,15 @@ def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:
     """Totals and per-agent counts: broadcasts sent, deliveries and drops at the receiver."""
     kind = events.column("kind").to_numpy(zero_copy_only=False)
     agent = events.column("agent").to_numpy()
-    totals = {name: int(np.sum(kind == k)) for name, k in
-              (("broadcasts", "broadcast"), ("deliveries", "deliver"), ("drops", "drop"),
-               ("stale", "stale"))}  # fmt: skip
+    totals = {
+        name: int(np.sum(kind == k))
+        for name, k in (
+            ("broadcasts", "broadcast"),
+            ("deliveries", "deliver"),
+            ("drops", "drop"),
+            ("stale", "stale"),
+        )
+    }
     agents = {}
     for i in range(1, n_agents + 1):
         iet = inter_event_times(events, i)

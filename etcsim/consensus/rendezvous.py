@@ -252,8 +252,13 @@ class _Rendezvous:
                     (key, f"expected {n} agents (rendezvous.initial_positions), found {topo.n}")
                 ]
             if not topo.is_strongly_connected():
-                return [(key, "expected a strongly connected graph (rendezvous needs it), "
-                              "found a disconnected one")]  # fmt: skip
+                return [
+                    (
+                        key,
+                        "expected a strongly connected graph (rendezvous needs it), "
+                        "found a disconnected one",
+                    )
+                ]
         return []
 
     def behaviours(self, scenario, topology, topologies, seeds):
@@ -299,7 +304,7 @@ class _Rendezvous:
                 folder / "disagreement.png",
                 "Disagreement",
                 log=True,
-            ),  # fmt: skip
+            ),
         ]
 
 

@@ -27,7 +27,7 @@ import simpy
 from etcsim.engine.behaviour import Behaviour, Reset, next_multiple
 from etcsim.engine.channel import Delivery
 from etcsim.engine.integrate import LtiPropagator, Segment, propagate_ode
-from etcsim.errors import ZenoError
+from etcsim.errors import SchedulingError, ZenoError
 
 __all__ = ["HybridAgent", "Priority", "Wake"]
 
@@ -139,6 +139,12 @@ class HybridAgent:
             self._gate = Wake(env)
             self._arm(seg.t1, klass)
             planned = yield self._gate
+            if planned is not None and seg.needs_refine:
+                # Reached the start of the bracket undisturbed: locate the crossing now.
+                self._refine(seg)
+                self._gate = Wake(env)
+                self._arm(seg.t1, Priority.TRIGGER)
+                planned = yield self._gate
             t_new = planned if planned is not None else env.now
             forced = seg.which if planned is not None else None
             self._record_segment(seg, t, t_new)
@@ -171,12 +177,22 @@ class HybridAgent:
         counters["segments"] += 1
         counters["nfev"] += seg.nfev
         counters["roots"] += seg.n_roots
+        if seg.needs_refine:
+            return seg, Priority.REPLAN
         if seg.which is not None:
             seg.which = self._exact[seg.which]
             return seg, Priority.TRIGGER
         if seg.t1 in (self._next_tick, t_sample):
             return seg, Priority.TICK
         return seg, Priority.REPLAN
+
+    def _refine(self, seg: Segment) -> None:
+        nfev, n_roots = seg.nfev, seg.n_roots
+        seg.refine()
+        counters = self.sim.trace.counters
+        counters["nfev"] += seg.nfev - nfev
+        counters["roots"] += seg.n_roots - n_roots
+        seg.which = self._exact[seg.which]
 
     # --- restart: deliveries, triggers, ticks at one instant --------------------------------
 
@@ -197,6 +213,11 @@ class HybridAgent:
             z, forced, due = self._fire_triggers(t, z, forced, due)
             if self._next_tick <= t + tol:
                 self._next_tick = b.next_tick(t)
+                if not self._next_tick > t:
+                    raise SchedulingError(
+                        f"agent {self.index + 1}: next tick at t={self._next_tick!r} s "
+                        f"is not after now={t!r} s"
+                    )
                 z = self._apply(t, b.on_tick(t, z))
                 continue
             return z

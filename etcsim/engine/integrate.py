@@ -10,6 +10,10 @@ Two paths share one result type, `Segment` (style C3):
   matrix ``M_a`` (or `scipy.linalg.expm` when it is defective). The trigger functions are scanned
   on a grid of ``scan_step`` and the first sign change is refined by brentq on the exact
   solution, so no ODE solver runs at all.
+
+  The refinement is lazy: the segment first reports only the bracket ``[lo, hi]`` of the first
+  sign change (``needs_refine``), and the agent calls `Segment.refine` when it actually reaches
+  ``lo``. Most plans are cut short by a message arrival, and their roots are never needed.
 """
 
 from __future__ import annotations
@@ -53,9 +57,33 @@ class Segment:
     evaluate: Callable[[float | np.ndarray], np.ndarray]
     nfev: int = 0
     n_roots: int = 0
+    bracket: tuple[float, float, list[Trigger], list[int]] | None = None
 
     def __call__(self, t: float | np.ndarray) -> np.ndarray:
         return self.evaluate(t)
+
+    @property
+    def needs_refine(self) -> bool:
+        """A sign change is bracketed in ``[t1, bracket hi]`` but not yet located."""
+        return self.bracket is not None
+
+    def refine(self) -> None:
+        """Locate the bracketed crossing by brentq on the exact solution; sets t1 and which."""
+        lo, hi, triggers, indices = self.bracket
+        self.bracket = None
+        best = (hi, None)
+        for trig, k in zip(triggers, indices, strict=True):
+            root, info = brentq(
+                lambda s, g=trig.g: float(g(s, self.evaluate(s))),
+                lo,
+                hi,
+                xtol=_ROOT_XTOL,
+                full_output=True,
+            )
+            self.nfev += info.function_calls
+            self.n_roots += 1
+            best = min(best, (root, k), key=lambda rk: rk[0])
+        self.t1, self.which = float(best[0]), best[1]
 
 
 def _constant(t0: float, z0: np.ndarray) -> Segment:
@@ -107,9 +135,15 @@ def propagate_ode(
         event.direction = 1.0
         events.append(event)
     sol = solve_ivp(
-        fun, (t0, t_end), z0, method=method, rtol=rtol, atol=atol,
-        dense_output=True, events=events or None,
-    )  # fmt: skip
+        fun,
+        (t0, t_end),
+        z0,
+        method=method,
+        rtol=rtol,
+        atol=atol,
+        dense_output=True,
+        events=events or None,
+    )
     if sol.status == -1:
         raise RuntimeError(f"solve_ivp failed on [{t0}, {t_end}]: {sol.message}")
     which, t1 = None, t_end
@@ -147,48 +181,57 @@ class LtiPropagator:
         if np.linalg.cond(vec) < _MAX_EIGVEC_COND:
             self._spectral = (lam, vec, np.linalg.inv(vec))
 
-    def _flow(self, dt: np.ndarray, z0: np.ndarray) -> np.ndarray:
-        """States at offsets `dt` (k,) from `z0`: shape (n, k)."""
+    def _evaluator(self, t0: float, z0: np.ndarray) -> Callable:
+        """z(t) for scalar or array `t` from ``z(t0) = z0``."""
         za = np.append(z0, 1.0)
+        n = self.n
         if self._spectral is not None:
             lam, vec, inv = self._spectral
             coeff = inv @ za
-            out = vec @ (np.exp(np.outer(lam, dt)) * coeff[:, None])
-            return out.real[: self.n]
-        return np.stack([expm(self._aug * d) @ za for d in dt], axis=1)[: self.n]
+
+            def evaluate(t):
+                if np.ndim(t) == 0:
+                    return (vec @ (np.exp(lam * (t - t0)) * coeff)).real[:n]
+                dt = np.asarray(t, dtype=float) - t0
+                return (vec @ (np.exp(np.outer(lam, dt)) * coeff[:, None])).real[:n]
+
+            return evaluate
+
+        def evaluate(t):
+            if np.ndim(t) == 0:
+                return (expm(self._aug * (t - t0)) @ za)[:n]
+            return np.stack([expm(self._aug * (s - t0)) @ za for s in t], axis=1)[:n]
+
+        return evaluate
 
     def propagate(
         self, t0: float, z0: np.ndarray, t_end: float, triggers: Sequence[Trigger]
     ) -> Segment:
-        """Exact solution from `t0` to the first trigger crossing or `t_end`."""
+        """Exact solution from `t0` to the first bracketed trigger crossing or `t_end`."""
         if t_end <= t0:
             return _constant(t0, z0)
-        z0 = z0.copy()
-
-        def evaluate(t):
-            tt = np.atleast_1d(np.asarray(t, dtype=float))
-            out = self._flow(tt - t0, z0)
-            return out[:, 0] if np.ndim(t) == 0 else out
-
-        which, t1, nfev, n_roots = None, t_end, 0, 0
-        if triggers:
-            n_grid = max(2, math.ceil((t_end - t0) / self.scan_step) + 1)
-            grid = np.linspace(t0, t_end, n_grid)
-            states = evaluate(grid)
-            nfev += n_grid
-            for k, trig in enumerate(triggers):
-                values = np.asarray(trig.g(grid, states))
-                # A trigger already >= 0 at t0 was handled by the agent's restart test.
-                up = np.flatnonzero((values[:-1] < 0) & (values[1:] >= 0))
-                if up.size == 0 or grid[up[0]] >= t1:
-                    continue
-                lo, hi = grid[up[0]], grid[up[0] + 1]
-                root, info = brentq(
-                    lambda s, g=trig.g: float(g(s, evaluate(s))),
-                    lo, hi, xtol=_ROOT_XTOL, full_output=True,
-                )  # fmt: skip
-                nfev += info.function_calls
-                n_roots += 1
-                if root < t1:
-                    which, t1 = k, float(root)
-        return Segment(t0, t1, which, evaluate, nfev=nfev, n_roots=n_roots)
+        evaluate = self._evaluator(t0, z0.copy())
+        seg = Segment(t0, t_end, None, evaluate)
+        if not triggers:
+            return seg
+        n_grid = max(2, math.ceil((t_end - t0) / self.scan_step) + 1)
+        grid = np.linspace(t0, t_end, n_grid)
+        states = evaluate(grid)
+        seg.nfev = n_grid
+        first, candidates = n_grid, []
+        for k, trig in enumerate(triggers):
+            values = np.asarray(trig.g(grid, states))
+            # A trigger already >= 0 at t0 was handled by the agent's restart test.
+            up = np.flatnonzero((values[:-1] < 0) & (values[1:] >= 0))
+            if up.size and up[0] <= first:
+                candidates = ([] if up[0] < first else candidates) + [(trig, k)]
+                first = up[0]
+        if candidates:
+            seg.t1 = float(grid[first])
+            seg.bracket = (
+                seg.t1,
+                float(grid[first + 1]),
+                [c[0] for c in candidates],
+                [c[1] for c in candidates],
+            )
+        return seg

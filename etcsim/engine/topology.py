@@ -130,7 +130,9 @@ class Topology:
         accepts = inspect.signature(fn).parameters
         if "seed" in accepts and "seed" not in kwargs and seed is not None:
             kwargs["seed"] = int(seed.generate_state(1)[0])
-        if "directed" in accepts and "directed" not in kwargs:
+        if "create_using" in accepts and "create_using" not in kwargs and directed:
+            kwargs["create_using"] = nx.DiGraph
+        elif "directed" in accepts and "directed" not in kwargs:
             kwargs["directed"] = directed
         graph = nx.convert_node_labels_to_integers(fn(**kwargs), ordering="sorted")
         if not directed:

@@ -119,9 +119,8 @@ class _Builder:
         members = {get_type_hints(m)[key].__args__[0]: m for m in get_args(union)}
         if not isinstance(data, dict):
             self.fail(path, f"expected a mapping with '{key}', found {_describe(data)}")
-        if key not in data:
-            self.fail(_join(path, key), f"expected one of {', '.join(members)}, found nothing")
-        cls = members.get(data[key])
+        # Without the key, the union's first member (its default family) is meant.
+        cls = members.get(data.get(key, next(iter(members))))
         if cls is None:
             self.fail(
                 _join(path, key), f"expected one of {', '.join(members)}, found {data[key]!r}"

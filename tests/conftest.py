@@ -1,0 +1,91 @@
+"""Shared fixtures and small test behaviours."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from etcsim.engine import LtiDynamics, Outgoing, Reset, SeedTree, Simulation, SolverSpec, Trigger
+from etcsim.engine.behaviour import next_multiple
+from etcsim.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A fixed generator for tests that need random inputs."""
+    return np.random.default_rng(12345)
+
+
+@pytest.fixture
+def tmp_run(tmp_path) -> Path:
+    """A run folder path that does not exist yet."""
+    return tmp_path / "run"
+
+
+def scenario(name: str, *overrides: str, seed: int | None = None):
+    """A shipped scenario with overrides."""
+    return load_scenario(SCENARIOS / f"{name}.yaml", overrides, seed)
+
+
+class Ticker:
+    """Broadcasts its tick count every `period` s; records every message it applies.
+
+    z = [x] with x' = rate; no triggers unless `always_fire` (a Zeno trigger, g = 1).
+    """
+
+    def __init__(self, agent, period=math.inf, rate=0.0, always_fire=False, tick_after=None):
+        self.agent = agent
+        self.period = period
+        self.z0 = np.zeros(1)
+        self._lti = LtiDynamics(np.zeros((1, 1)), np.array([rate]))
+        self.triggers = (
+            (Trigger("always", lambda t, z: np.ones(np.shape(t))),) if always_fire else ()
+        )
+        self.applied: list[tuple[float, int, int]] = []
+        self._tick_after = tick_after
+        self.ticks = 0
+
+    def lti(self):
+        return self._lti
+
+    def derivative(self, t, z):
+        return self._lti.offset
+
+    def next_tick(self, after):
+        if self._tick_after is not None:
+            return self._tick_after(after)
+        return next_multiple(after, self.period)
+
+    def on_tick(self, t, z):
+        self.ticks += 1
+        return Reset(z, (Outgoing("tick", np.array([self.ticks]), 32),))
+
+    def on_trigger(self, t, z, name):
+        return Reset(z)
+
+    def on_message(self, t, z, msg):
+        self.applied.append((t, msg.src, msg.seq))
+        return Reset(z)
+
+    def on_topology(self, t, z, adjacency):
+        return Reset(z)
+
+    def sample(self, t, z):
+        return {self.agent: {"x": z[0]}}
+
+    def position(self, z):
+        return np.array([z[0], 0.0])
+
+
+def run_behaviours(behaviours, topology, channel, t_end=1.0, seed=0, **solver):
+    """Simulate test behaviours and return the simulation."""
+    sim = Simulation(
+        behaviours, topology, channel, SolverSpec(**solver), t_end, SeedTree(seed), output_dt=0.1
+    )
+    sim.run()
+    return sim
