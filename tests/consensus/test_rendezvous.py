@@ -212,3 +212,37 @@ def test_reset_semantics(monkeypatch, delay):
             # On (t_sent, t_recv) the replica is already the payload, the estimate is not.
             assert not np.allclose(previous[(dst, msg.src)], msg.payload, atol=1e-9)
         previous[(dst, msg.src)] = estimate
+
+
+def test_general_ode_path_matches_exact_lti_path(monkeypatch):
+    """The same agents propagated by solve_ivp (lti() -> None) fire at the exact LTI times.
+
+    The late events (8.2 s) cross with a small slope, which amplifies the interpolant's error;
+    tighter tolerances than the default keep it below 1e-7 s.
+    """
+    exact = _broadcasts(simulate(scenario("rendezvous")).events, 4)
+    monkeypatch.setattr(RendezvousAgent, "lti", lambda self: None)
+    tight = ("solver.rtol=1e-12", "solver.atol=1e-14")
+    general = _broadcasts(simulate(scenario("rendezvous", *tight)).events, 4)
+    for e, g in zip(exact, general, strict=True):
+        assert e.size == g.size
+        np.testing.assert_allclose(g, e, atol=1e-7, rtol=0)
+
+
+def test_scheduled_topology_change():
+    """At t = 5 s the path 1-2-3-4 gains the edge 4-1: agent 1 hears agent 4 only from then on."""
+    run = simulate(
+        scenario(
+            "rendezvous",
+            "topology_events=[{t: 5.0, graph: {edges: [[1, 2], [2, 3], [3, 4], [4, 1]]}}]",
+        )
+    )
+    d = run.events.to_pydict()
+    heard = [
+        t
+        for t, k, a, p in zip(d["t"], d["kind"], d["agent"], d["peer"], strict=True)
+        if k == "deliver" and a == 1 and p == 4
+    ]
+    assert heard and min(heard) >= 5.0
+    static = simulate(scenario("rendezvous"))
+    assert run.summary["metrics"]["xi_norm_final"] < static.summary["metrics"]["xi_norm_final"]

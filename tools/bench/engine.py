@@ -17,6 +17,7 @@ import dataclasses
 import time
 
 import numpy as np
+import scipy.sparse
 from scipy.integrate import solve_ivp
 
 from etcsim.runner import simulate
@@ -59,10 +60,14 @@ def run_etcsim(adj, x0, horizon):
 
 
 def run_fixed_step(adj, x0, horizon, dt=1e-3):
-    """The MATLAB-style loop: exact ZOH step of length dt, trigger tested at every step."""
+    """The MATLAB-style loop: exact ZOH step of length dt, trigger tested at every step.
+
+    Vectorised over agents with a sparse adjacency, so its cost per step is O(edges).
+    """
     n = len(adj)
     deg = adj.sum(axis=1)[:, None]
     decay = np.exp(-deg * dt)
+    adj = scipy.sparse.csr_array(adj)
     x, held = x0.copy(), x0.copy()
     times = [[] for _ in range(n)]
     start = time.perf_counter()
