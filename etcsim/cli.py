@@ -1,4 +1,4 @@
-"""Command-line interface: ``etcsim run | validate | list``.
+"""Command-line interface: ``etcsim run | validate | design | list``.
 
 Deliberate errors (`EtcsimError`) print one line and exit with status 2 for bad input
 (`ScenarioError`) and 1 otherwise; anything else is a bug and keeps its traceback.
@@ -59,6 +59,9 @@ def _parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", help="check a scenario file and print it resolved")
     val.add_argument("scenario")
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
+    des = sub.add_parser("design", help="print the gain design and bounds of a scenario")
+    des.add_argument("scenario")
+    des.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
     sub.add_parser("list", help="list the shipped scenarios")
     return parser
 
@@ -76,7 +79,12 @@ def _cmd_run(args) -> int:
     bar_format = "{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]"
     # delay: the bar appears only on runs longer than a few seconds.
     with tqdm(
-        total=scenario.horizon, delay=2.0, file=sys.stderr, leave=False, bar_format=bar_format
+        total=scenario.horizon,
+        delay=2.0,
+        file=sys.stderr,
+        leave=False,
+        bar_format=bar_format,
+        disable=None,
     ) as bar:
         result = simulate(scenario, progress=lambda t: bar.update(t - bar.n))
     write_run(result, out, plot=args.plot)
@@ -95,11 +103,35 @@ def _cmd_validate(args) -> int:
     return 0
 
 
+def _cmd_design(args) -> int:
+    import numpy as np
+
+    from etcsim.models import MODELS
+    from etcsim.scenario import load_scenario
+
+    path = _resolve(args.scenario)
+    scenario = load_scenario(path, args.overrides)
+    mechanism = MODELS[scenario.model]
+    if not hasattr(mechanism, "design_report"):
+        raise ScenarioError(str(path), "model", f"expected a model with a gain design, found "
+                                                f"{scenario.model!r}")  # fmt: skip
+    r = mechanism.design_report(scenario)
+    with np.printoptions(precision=6, suppress=False, linewidth=100):
+        print(f"K      = {np.array(r['K'])}")
+        print(f"c      = {r['c']:.6g}   (tau = {r['tau']:.6g}, mu = {r['mu']:.6g})")
+        print(f"a(L)   = {r['a_L']:.6g}")
+        print(f"r1     = {r['r1']:.6g}   (2.36, ETC-A; sqrt variant {r['r1_sqrt']:.4g})")
+        print(f"r2     = {r['r2']:.6g}   (2.62, ETC-B; sqrt variant {r['r2_sqrt']:.4g})")
+        print(f"LMI    = {r['lmi_max_eig']:.6g}   (lambda_max of (2.31c), < 0 is feasible)")
+        print(f"tau_1  = {r['tau1_corrected']:.3g} s   (2.60, corrected per errata E3)")
+    return 0
+
+
 def _cmd_list(args) -> int:
-    import yaml
+    from etcsim.scenario import load_raw
 
     for path in shipped_scenarios():
-        data = yaml.safe_load(path.read_text()) or {}
+        data = load_raw(path)
         print(f"{path.stem:32s} {data.get('model', '?'):12s} {data.get('description', '')}")
     return 0
 
@@ -107,7 +139,13 @@ def _cmd_list(args) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``etcsim`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
-    command = {"run": _cmd_run, "validate": _cmd_validate, "list": _cmd_list}[args.command]
+    commands = {
+        "run": _cmd_run,
+        "validate": _cmd_validate,
+        "design": _cmd_design,
+        "list": _cmd_list,
+    }
+    command = commands[args.command]
     try:
         return command(args)
     except ScenarioError as exc:

@@ -3,18 +3,21 @@
 A mechanism is a module-level object with:
 
 * ``Params``: its configuration class (the scenario section named after the model);
-* ``check(scenario, topology) -> list[(key, message)]``: semantic checks of the scenario;
+* ``check(scenario) -> list[(key, message)]``: semantic checks of the scenario;
 * ``behaviours(scenario, topology, topologies, seeds) -> list[Behaviour]``;
-* ``metrics(scenario, topology, events, signals) -> dict``: the summary's ``metrics``;
-* ``figures(scenario, topology, events, signals, folder) -> list[Path]``.
+* ``metrics(scenario, topology, events, signals, reports) -> dict``: the summary's ``metrics``,
+  where ``reports`` maps agent ids to what each behaviour's ``report()`` returned;
+* ``figures(scenario, topology, events, signals, folder) -> list[Path]``;
+* optionally ``design_report(scenario) -> dict`` for ``etcsim design``.
 
 The engine never imports a mechanism; only the runner looks them up here.
 """
 
 from __future__ import annotations
 
+from etcsim.consensus.mechanism import CONSENSUS
 from etcsim.consensus.rendezvous import RENDEZVOUS
 
 __all__ = ["MODELS"]
 
-MODELS = {"rendezvous": RENDEZVOUS}
+MODELS = {"rendezvous": RENDEZVOUS, "consensus": CONSENSUS}

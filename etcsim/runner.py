@@ -52,6 +52,7 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
     )
     trace = sim.run()
     events, signals = trace.events_table(), trace.signals_table()
+    reports = {b.agent: b.report() for b in behaviours if hasattr(b, "report")}
     totals, agents = event_summary(events, topology.n)
     summary = {
         "scenario": scenario.name,
@@ -60,7 +61,7 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         "t_end": scenario.horizon,
         "totals": totals,
         "agents": agents,
-        "metrics": mechanism.metrics(scenario, topology, events, signals),
+        "metrics": mechanism.metrics(scenario, topology, events, signals, reports),
         "solver": dict(sorted(trace.counters.items())),
     }
     return RunResult(scenario, topology, events, signals, summary)

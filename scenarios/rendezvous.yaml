@@ -1,5 +1,6 @@
 # Chapter 1, Example 1.1: four single integrators on the path 1-2-3-4 (spec 02 §8.2).
 name: rendezvous
+description: Chapter 1 rendezvous, four single integrators, ETC with eps = 0.5
 model: rendezvous
 horizon: 10.0
 seed: 0

@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 import pyarrow as pa  # noqa: E402
 import pyarrow.compute as pc  # noqa: E402
 
-__all__ = ["plot_raster", "plot_series", "plot_trajectories"]
+__all__ = ["plot_components", "plot_errors", "plot_raster", "plot_series", "plot_trajectories"]
 
 
 def _save(fig, path: Path) -> Path:
@@ -55,15 +55,57 @@ def plot_raster(events: pa.Table, n_agents: int, horizon: float, path: Path) -> 
 
 
 def plot_series(
-    t: np.ndarray, series: dict[str, np.ndarray], path: Path, title: str, *, log: bool = False
+    t: np.ndarray,
+    series: dict[str, np.ndarray],
+    path: Path,
+    title: str,
+    *,
+    log: bool = False,
+    lines: dict[str, float] | None = None,
 ) -> Path:
-    """Time series on one axis, optionally with a log y-axis."""
+    """Time series on one axis, optionally log-scaled, with labelled horizontal lines."""
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for label, y in series.items():
         ax.plot(t, y, label=label)
+    for label, level in (lines or {}).items():
+        ax.axhline(level, linestyle="--", color="grey", linewidth=1)
+        ax.annotate(label, (t[-1], level), ha="right", va="bottom", fontsize="small")
     if log:
         ax.set_yscale("log")
     ax.set(xlabel="t [s]", title=title)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
+    return _save(fig, path)
+
+
+def plot_components(t: np.ndarray, x: np.ndarray, path: Path, title: str) -> Path:
+    """One panel per state component, all agents overlaid (thesis Fig. 2.6); x (k, N, n)."""
+    n = x.shape[2]
+    fig, axes = plt.subplots(n, 1, figsize=(7, 1.8 * n + 0.8), sharex=True, squeeze=False)
+    for k, ax in enumerate(axes[:, 0]):
+        for i in range(x.shape[1]):
+            ax.plot(t, x[:, i, k], label=f"agent {i + 1}" if k == 0 else None)
+        ax.set_ylabel(f"x_{k + 1}")
+    axes[0, 0].set_title(title)
+    axes[0, 0].legend(fontsize="x-small", ncol=min(6, x.shape[1]))
+    axes[-1, 0].set_xlabel("t [s]")
+    return _save(fig, path)
+
+
+def plot_errors(signals: pa.Table, n_agents: int, path: Path) -> Path:
+    """Per agent, ||e_i(t)|| against the threshold h_i(t) (thesis Fig. 2.7b)."""
+    fig, axes = plt.subplots(n_agents, 1, figsize=(7, 1.2 * n_agents + 0.8), sharex=True,
+                             squeeze=False)  # fmt: skip
+    t = signals.column("t").to_numpy()
+    agent = signals.column("agent").to_numpy()
+    e = signals.column("e_norm").to_numpy()
+    h = signals.column("h").to_numpy()
+    for i, ax in enumerate(axes[:, 0], start=1):
+        mine = agent == i
+        ax.plot(t[mine], e[mine], linewidth=0.8, label="||e_i||")
+        ax.plot(t[mine], h[mine], "--", linewidth=0.8, label="h_i")
+        ax.set_ylabel(f"agent {i}")
+    axes[0, 0].legend(fontsize="x-small")
+    axes[0, 0].set_title("Error against threshold (Fig. 2.7b)")
+    axes[-1, 0].set_xlabel("t [s]")
     return _save(fig, path)

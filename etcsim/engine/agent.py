@@ -89,6 +89,7 @@ class HybridAgent:
         t0 = sim.env.now
         self._next_sample = {k: next_multiple(t0, triggers[k].period) for k in self._sampled}
         self._next_tick = behaviour.next_tick(t0)
+        self._observe = getattr(behaviour, "observe", None)
         self._lti_key = None
         self._lti: LtiPropagator | None = None
 
@@ -147,6 +148,8 @@ class HybridAgent:
                 planned = yield self._gate
             t_new = planned if planned is not None else env.now
             forced = seg.which if planned is not None else None
+            if self._observe is not None:
+                self._observe(seg, t, t_new)
             self._record_segment(seg, t, t_new)
             z = seg(t_new) if t_new > t else z
             t = t_new

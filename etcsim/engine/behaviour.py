@@ -22,6 +22,9 @@ Rules a behaviour follows:
 6. ``sample(t, Z)`` maps agent ids (0-based) to named signal columns on the output grid; an agent
    that is not a vehicle (a fusion centre, a whole-network reference) may report several ids.
 7. ``position(z)`` returns the agent's position for distance-dependent channels, or ``None``.
+8. Optional: ``observe(seg, t0, t1)`` is called with each finished segment and the span it was
+   used for, before the restart at ``t1`` (for statistics along the dense solution, such as the
+   sup of an input); ``report()`` returns a JSON-able dict of what it gathered, after the run.
 """
 
 from __future__ import annotations

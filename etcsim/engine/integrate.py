@@ -200,7 +200,18 @@ class LtiPropagator:
         def evaluate(t):
             if np.ndim(t) == 0:
                 return (expm(self._aug * (t - t0)) @ za)[:n]
-            return np.stack([expm(self._aug * (s - t0)) @ za for s in t], axis=1)[:n]
+            dt = np.asarray(t, dtype=float) - t0
+            steps = np.diff(dt)
+            if dt.size < 3 or not np.allclose(steps, steps[0], rtol=1e-9, atol=0.0):
+                return (expm(self._aug[None] * dt[:, None, None]) @ za).T[:n]
+            # A uniform grid (scans, output samples): one expm, then one matrix-vector
+            # product per point instead of one expm per point.
+            step = expm(self._aug * steps[0])
+            out = np.empty((n + 1, dt.size))
+            out[:, 0] = expm(self._aug * dt[0]) @ za
+            for k in range(1, dt.size):
+                out[:, k] = step @ out[:, k - 1]
+            return out[:n]
 
         return evaluate
 

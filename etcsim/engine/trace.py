@@ -76,21 +76,31 @@ class Trace:
         return pa.table(self._events, schema=_EVENT_SCHEMA)
 
     def signals_table(self) -> pa.Table:
-        """Signals on the output grid, one row per (t, agent), sorted by t then agent."""
+        """Signals on the output grid, one row per (t, agent), sorted by t then agent.
+
+        Vector signals become columns ``name_1 .. name_d``; a column some agents lack (an
+        estimate of a neighbour they do not hear) is NaN in their rows.
+        """
         if not self._signals:
             return pa.table({"t": pa.array([], pa.float64()), "agent": pa.array([], pa.int32())})
-        parts: dict[str, list[np.ndarray]] = defaultdict(list)
+        chunks = []
         for agent in sorted(self._signals):
             for t, columns in self._signals[agent]:
-                parts["t"].append(t)
-                parts["agent"].append(np.full(len(t), agent + 1, dtype=np.int32))
+                flat = {"t": t, "agent": np.full(len(t), agent + 1, dtype=np.int32)}
                 for name, values in columns.items():
                     values = np.asarray(values, dtype=float)
                     if values.ndim == 1:
-                        parts[name].append(values)
+                        flat[name] = values
                     else:
                         for d in range(values.shape[1]):
-                            parts[f"{name}_{d + 1}"].append(values[:, d])
-        data = {name: np.concatenate(chunks) for name, chunks in parts.items()}
+                            flat[f"{name}_{d + 1}"] = values[:, d]
+                chunks.append(flat)
+        names = list(dict.fromkeys(name for flat in chunks for name in flat))
+        data = {
+            name: np.concatenate(
+                [flat.get(name, np.full(len(flat["t"]), np.nan)) for flat in chunks]
+            )
+            for name in names
+        }
         order = np.lexsort((data["agent"], data["t"]))
         return pa.table({name: values[order] for name, values in data.items()})

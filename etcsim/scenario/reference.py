@@ -70,13 +70,17 @@ def reference_rows(
             yield from (row for row in rows if not (tag and row[0] == where + tag.key))
 
 
+def _escape(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
 def reference_markdown() -> str:
     """The whole reference: common keys, then one table per model section."""
     from etcsim.models import MODELS
 
     def table(rows) -> str:
         lines = ["| key | default | meaning |", "|---|---|---|"]
-        lines += [f"| `{k}` | `{d}` | {doc} |" for k, d, doc in rows]
+        lines += [f"| `{k}` | `{d}` | {_escape(doc)} |" for k, d, doc in rows]
         return "\n".join(lines)
 
     parts = [table(reference_rows())]

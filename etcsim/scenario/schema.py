@@ -28,6 +28,7 @@ class Scenario:
     """A whole scenario file, validated."""
 
     name: str = param(doc="scenario name, used for the default run folder")
+    description: str = param("", doc="one line shown by etcsim list")
     model: str = param(doc="the mechanism, e.g. rendezvous; its section is the key of that name")
     seed: int = param(0, doc="root seed of the run's SeedSequence tree", ge=0)
     horizon: float = param(doc="simulated time span [0, horizon], in s", gt=0.0)

@@ -5,7 +5,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from etcsim.analysis.metrics import signal_matrix, xi_norm
-from etcsim.consensus.rendezvous import RendezvousAgent
+from etcsim.consensus.agent import ConsensusAgent
 from etcsim.runner import simulate
 from tests.conftest import scenario
 
@@ -174,20 +174,19 @@ def test_sampled_monitoring_fires_only_on_the_sampling_grid():
 
 
 class _Probe:
-    """Wraps RendezvousAgent.on_message to record each reset a receiver applies."""
+    """Wraps ConsensusAgent.on_message to record each reset a receiver applies."""
 
     def __init__(self, monkeypatch):
         self.log = []
-        original = RendezvousAgent.on_message
+        original = ConsensusAgent.on_message
 
         def on_message(agent, t, z, msg):
             reset = original(agent, t, z, msg)
-            slot = agent._slot[msg.src]
-            estimate = reset.z[2 * slot : 2 * slot + 2].copy()
+            estimate = agent.estimate(reset.z, msg.src).copy()
             self.log.append((t, agent.agent, msg, estimate))
             return reset
 
-        monkeypatch.setattr(RendezvousAgent, "on_message", on_message)
+        monkeypatch.setattr(ConsensusAgent, "on_message", on_message)
 
 
 @pytest.mark.parametrize("delay", [0.0, 0.05])
@@ -221,7 +220,7 @@ def test_general_ode_path_matches_exact_lti_path(monkeypatch):
     tighter tolerances than the default keep it below 1e-7 s.
     """
     exact = _broadcasts(simulate(scenario("rendezvous")).events, 4)
-    monkeypatch.setattr(RendezvousAgent, "lti", lambda self: None)
+    monkeypatch.setattr(ConsensusAgent, "lti", lambda self: None)
     tight = ("solver.rtol=1e-12", "solver.atol=1e-14")
     general = _broadcasts(simulate(scenario("rendezvous", *tight)).events, 4)
     for e, g in zip(exact, general, strict=True):

@@ -1,0 +1,302 @@
+"""Behaviours of ETC consensus (spec 02 §3-§4): one agent with replica and estimators, or the
+whole network under continuous communication.
+
+Agent i holds z = [x_i, xhat_i, xhat_ij (j in its possible senders), u_held (sampled ZOH only)].
+Between jumps (Algorithm 2.1):
+
+    x_i'    = A x_i + f(x_i, t) + B u_i
+    xhat_i' = A xhat_i + f(xhat_i, t)           replica (2.25), reset to x_i at own broadcasts
+    xhat_ij' = A xhat_ij + f(xhat_ij, t)        estimate (2.24), reset to the received x_j
+
+with u_i = c K sum_j a_ij (s_i - xhat_ij), s_i = x_i for ETC-A (2.23) and periodic broadcasts,
+s_i = xhat_i for ETC-B (2.61). Trigger (2.29): ||x_i - xhat_i|| - h_i(t) >= 0. With optional delay
+compensation (spec 02 §4.7) a reception sets xhat_ij = Phi(t_recv; t_sent, x_j(t_sent)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from etcsim.consensus.model import AgentModel
+from etcsim.engine.behaviour import LtiDynamics, Outgoing, Reset, Trigger, next_multiple
+from etcsim.engine.settings import MonitoringSpec
+from etcsim.triggers import state_error
+
+__all__ = ["ConsensusAgent", "ConsensusNetwork"]
+
+
+class ConsensusAgent:
+    """One agent of the distributed network (see the module docstring).
+
+    Parameters
+    ----------
+    agent : int
+        0-based id.
+    initial : ndarray, shape (N, n)
+        Initial states of all agents; estimates start at their neighbours' true states.
+    senders : sequence of int
+        Every agent this one may hear over the run (union over scheduled topologies).
+    weights : ndarray, shape (len(senders),)
+        Current in-weights a_ij.
+    model : AgentModel
+        Dynamics (2.2).
+    gain : ndarray, shape (m, n)
+        c K.
+    law : {"etc_a", "etc_b", "periodic"}
+        ETC with law (2.23), ETC with law (2.61), or periodic broadcasts with law (2.23).
+    threshold : callable
+        h_i(t) (ETC only).
+    period : float
+        Broadcast period in s (periodic only).
+    monitoring : MonitoringSpec
+        Exact (M1) or sampled (M2) trigger monitoring, optionally with ZOH control.
+    delay_compensation : bool
+        Propagate received states over the delay with the nominal model.
+    ubar_step : float
+        Step, in s, at which sup ||B u|| is sampled on every segment for the §6.5 bound.
+    """
+
+    def __init__(self, agent, initial, senders, weights, model: AgentModel, gain, law, *,
+                 threshold=None, period=math.inf, monitoring=MonitoringSpec(),
+                 delay_compensation=False, ubar_step=2e-4) -> None:  # fmt: skip
+        self.agent = agent
+        self.model = model
+        self.gain = np.asarray(gain, dtype=float)
+        self.law = law
+        self.threshold = threshold
+        self.period = period
+        self.delay_compensation = delay_compensation
+        self.ubar_step = ubar_step
+        self.senders = [int(j) for j in senders]
+        n, m = model.n, model.m
+        self.n = n
+        self._slot = {j: slice((2 + k) * n, (3 + k) * n) for k, j in enumerate(self.senders)}
+        self.zoh = monitoring.mode == "sampled" and monitoring.zoh_control
+        self.Ts = monitoring.Ts
+        n_state = (2 + len(self.senders)) * n
+        self._u = slice(n_state, n_state + m) if self.zoh else None
+        z0 = np.zeros(n_state + (m if self.zoh else 0))
+        z0[:n] = z0[n : 2 * n] = initial[agent]
+        for j, sl in self._slot.items():
+            z0[sl] = initial[j]
+        self.set_weights(weights)
+        if self.zoh:
+            z0[self._u] = self.control(z0)
+        self.z0 = z0
+        self.triggers = ()
+        if law in ("etc_a", "etc_b"):
+            period = monitoring.Ts if monitoring.mode == "sampled" else None
+            self.triggers = (Trigger("state_error", self._g, mode=monitoring.mode, period=period),)
+        self._ubar = 0.0
+        self._t_last = 0.0
+        self.intervals: list[tuple[float, float, float, float]] = []
+
+    # --- layout -------------------------------------------------------------------------------
+
+    def state(self, z: np.ndarray) -> np.ndarray:
+        """x_i, shape (n,) or (n, k)."""
+        return z[: self.n]
+
+    def replica(self, z: np.ndarray) -> np.ndarray:
+        """xhat_i."""
+        return z[self.n : 2 * self.n]
+
+    def estimate(self, z: np.ndarray, sender: int) -> np.ndarray:
+        """xhat_ij for 0-based `sender`."""
+        return z[self._slot[sender]]
+
+    def _g(self, t, z):
+        return state_error(self.state(z), self.replica(z), self.threshold(t))
+
+    # --- dynamics -----------------------------------------------------------------------------
+
+    def set_weights(self, weights) -> None:
+        """New in-weights; rebuilds the LTI segment dynamics when f is affine."""
+        self.weights = np.asarray(weights, dtype=float)
+        model, n = self.model, self.n
+        self._lti = None
+        if model.affine is None:
+            return
+        size = (2 + len(self.senders)) * n + (model.m if self.zoh else 0)
+        M = np.zeros((size, size))
+        b = np.zeros(size)
+        for sl in [slice(0, n), slice(n, 2 * n), *self._slot.values()]:
+            M[sl, sl] = model.A
+            b[sl] = model.affine
+        if self.zoh:
+            M[:n, self._u] = model.B
+        else:
+            BG = model.B @ self.gain
+            own = slice(0, n) if self.law != "etc_b" else slice(n, 2 * n)
+            M[:n, own] += self.weights.sum() * BG
+            for j, a in zip(self.senders, self.weights, strict=True):
+                M[:n, self._slot[j]] -= a * BG
+        self._lti = LtiDynamics(M, b)
+
+    def control(self, z: np.ndarray) -> np.ndarray:
+        """u_i of law (2.23) or (2.61) on the current estimates; z of shape (n_z,) or (n_z, k)."""
+        own = self.replica(z) if self.law == "etc_b" else self.state(z)
+        diff = sum(a * (own - self.estimate(z, j)) for j, a in zip(self.senders, self.weights,
+                                                                     strict=True))  # fmt: skip
+        return self.gain @ diff if np.ndim(diff) else np.zeros(self.model.m)
+
+    def applied_control(self, z: np.ndarray) -> np.ndarray:
+        """The input acting on x_i: the held sample under ZOH, else the law itself."""
+        return z[self._u] if self.zoh else self.control(z)
+
+    def lti(self) -> LtiDynamics | None:
+        """Exact LTI segments when f is affine (zero or a constant drift)."""
+        return self._lti
+
+    def derivative(self, t: float, z: np.ndarray) -> np.ndarray:
+        """dz/dt between jumps (module docstring)."""
+        model, n = self.model, self.n
+        dz = np.zeros_like(z)
+        dz[:n] = model.nominal(z[:n], t) + model.B @ self.applied_control(z)
+        dz[n : 2 * n] = model.nominal(z[n : 2 * n], t)
+        for sl in self._slot.values():
+            dz[sl] = model.nominal(z[sl], t)
+        return dz
+
+    def next_tick(self, after: float) -> float:
+        """Periodic broadcasts and/or ZOH control updates."""
+        ticks = [math.inf]
+        if self.law == "periodic":
+            ticks.append(next_multiple(after, self.period))
+        if self.zoh:
+            ticks.append(next_multiple(after, self.Ts))
+        return min(ticks)
+
+    # --- jumps --------------------------------------------------------------------------------
+
+    def _broadcast(self, z: np.ndarray) -> Reset:
+        z = z.copy()
+        z[self.n : 2 * self.n] = z[: self.n]
+        return Reset(z, (Outgoing("state", z[: self.n].copy(), 64 * self.n),))
+
+    def on_trigger(self, t: float, z: np.ndarray, name: str) -> Reset:
+        """Trigger (2.29) fired: record the interval for §6.5, broadcast, reset the replica."""
+        self.intervals.append((self._t_last, t, self._ubar, float(self.threshold(t))))
+        self._t_last, self._ubar = t, 0.0
+        return self._broadcast(z)
+
+    def on_tick(self, t: float, z: np.ndarray) -> Reset:
+        """Periodic broadcast and/or ZOH control update."""
+        reset = Reset(z)
+        if self.law == "periodic" and _on_grid(t, self.period):
+            reset = self._broadcast(z)
+        if self.zoh and _on_grid(t, self.Ts):
+            z = reset.z.copy()
+            z[self._u] = self.control(z)
+            reset = Reset(z, reset.outbox)
+        return reset
+
+    def on_message(self, t: float, z: np.ndarray, msg) -> Reset:
+        """(2.24): xhat_ij = x_j(t_j,k), or its nominal propagation over the delay."""
+        z = z.copy()
+        value = msg.payload
+        if self.delay_compensation:
+            value = self.model.flow(value, msg.t_sent, t)
+        z[self._slot[msg.src]] = value
+        return Reset(z)
+
+    def on_topology(self, t: float, z: np.ndarray, adjacency: np.ndarray) -> Reset:
+        """New in-weights from row `agent` of the adjacency matrix."""
+        self.set_weights(adjacency[self.agent, self.senders])
+        return Reset(z)
+
+    def observe(self, seg, t0: float, t1: float) -> None:
+        """Track sup ||B u_i|| over the current inter-event interval (spec 02 §6.5)."""
+        if t1 <= t0:
+            return
+        times = np.linspace(t0, t1, max(2, math.ceil((t1 - t0) / self.ubar_step) + 1))
+        bu = self.model.B @ self.applied_control(seg(times))
+        self._ubar = max(self._ubar, float(np.sqrt((bu * bu).sum(axis=0)).max()))
+
+    def report(self) -> dict:
+        """Inter-event intervals (t_k, t_k+1, sup ||B u||, h(t_k+1)) of this agent."""
+        return {"intervals": self.intervals}
+
+    def sample(self, t, z):
+        """x, xhat, u, ||e||, h and the neighbour estimates est<j> on the output grid."""
+        x, x_hat = self.state(z), self.replica(z)
+        columns = {
+            "x": x.T, "xhat": x_hat.T, "u": self.applied_control(z).T,
+            "e_norm": np.linalg.norm(x - x_hat, axis=0),
+        }  # fmt: skip
+        if self.threshold is not None:
+            columns["h"] = np.broadcast_to(self.threshold(t), np.shape(t))
+        for j in self.senders:
+            columns[f"est{j + 1}"] = self.estimate(z, j).T
+        return {self.agent: columns}
+
+    def position(self, z: np.ndarray) -> np.ndarray:
+        """The state x_i (its first components are positions in the vehicle examples)."""
+        return self.state(z)
+
+
+def _on_grid(t: float, period: float) -> bool:
+    return abs(t / period - round(t / period)) < 1e-6
+
+
+class ConsensusNetwork:
+    """Continuous communication, protocol (2.3): the whole network as one ODE, no messages.
+
+    x' = (I ⊗ A) x + g(x, t) + (L ⊗ B c K) x, stacked over agents.
+    """
+
+    triggers = ()
+
+    def __init__(self, initial: np.ndarray, adjacency: np.ndarray, model: AgentModel, gain):
+        self.agent = 0
+        self.model = model
+        self.gain = np.asarray(gain, dtype=float)
+        self.N, self.n = initial.shape
+        self.z0 = initial.reshape(-1).astype(float)
+        self.on_topology(0.0, self.z0, adjacency)
+
+    def on_topology(self, t, z, adjacency) -> Reset:
+        """New Laplacian."""
+        self.laplacian = np.diag(adjacency.sum(axis=1)) - adjacency
+        self._coupling = np.kron(self.laplacian, self.model.B @ self.gain)
+        self._lti = None
+        if self.model.affine is not None:
+            M = np.kron(np.eye(self.N), self.model.A) + self._coupling
+            self._lti = LtiDynamics(M, np.tile(self.model.affine, self.N))
+        return Reset(z)
+
+    def lti(self) -> LtiDynamics | None:
+        """LTI when f is affine."""
+        return self._lti
+
+    def _inputs(self, z):
+        x = z.reshape(self.N, self.n, -1)
+        diff = np.einsum("ij,jnk->ink", self.laplacian, x)
+        return np.einsum("mn,ink->imk", self.gain, diff)
+
+    def derivative(self, t, z):
+        """The stacked closed loop (2.3)."""
+        x = z.reshape(self.N, self.n)
+        drift = np.stack([self.model.nominal(xi, t) for xi in x])
+        return drift.reshape(-1) + self._coupling @ z
+
+    def next_tick(self, after: float) -> float:
+        """No ticks."""
+        return math.inf
+
+    def on_trigger(self, t, z, name):  # pragma: no cover - no triggers
+        raise AssertionError("continuous communication has no triggers")
+
+    on_tick = on_message = on_trigger
+
+    def sample(self, t, z):
+        """Per-agent state and input."""
+        x = z.reshape(self.N, self.n, -1)
+        u = self._inputs(z)
+        return {i: {"x": x[i].T, "u": u[i].T} for i in range(self.N)}
+
+    def position(self, z):
+        """Not a vehicle."""
+        return None
