@@ -113,8 +113,9 @@ def _cmd_design(args) -> int:
     scenario = load_scenario(path, args.overrides)
     mechanism = MODELS[scenario.model]
     if not hasattr(mechanism, "design_report"):
-        raise ScenarioError(str(path), "model", f"expected a model with a gain design, found "
-                                                f"{scenario.model!r}")  # fmt: skip
+        raise ScenarioError(
+            str(path), "model", f"expected a model with a gain design, found {scenario.model!r}"
+        )
     r = mechanism.design_report(scenario)
     with np.printoptions(precision=6, suppress=False, linewidth=100):
         print(f"K      = {np.array(r['K'])}")

@@ -94,8 +94,9 @@ def plot_components(t: np.ndarray, x: np.ndarray, path: Path, title: str) -> Pat
 
 def plot_errors(signals: pa.Table, n_agents: int, path: Path) -> Path:
     """Per agent, ||e_i(t)|| against the threshold h_i(t) (thesis Fig. 2.7b)."""
-    fig, axes = plt.subplots(n_agents, 1, figsize=(7, 1.2 * n_agents + 0.8), sharex=True,
-                             squeeze=False)  # fmt: skip
+    fig, axes = plt.subplots(
+        n_agents, 1, figsize=(7, 1.2 * n_agents + 0.8), sharex=True, squeeze=False
+    )
     t = signals.column("t").to_numpy()
     agent = signals.column("agent").to_numpy()
     e = signals.column("e_norm").to_numpy()

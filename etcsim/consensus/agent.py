@@ -50,7 +50,7 @@ class ConsensusAgent:
         h_i(t) (ETC only).
     period : float
         Broadcast period in s (periodic only).
-    monitoring : MonitoringSpec
+    monitoring : MonitoringSpec, optional
         Exact (M1) or sampled (M2) trigger monitoring, optionally with ZOH control.
     delay_compensation : bool
         Propagate received states over the delay with the nominal model.
@@ -58,9 +58,22 @@ class ConsensusAgent:
         Step, in s, at which sup ||B u|| is sampled on every segment for the §6.5 bound.
     """
 
-    def __init__(self, agent, initial, senders, weights, model: AgentModel, gain, law, *,
-                 threshold=None, period=math.inf, monitoring=MonitoringSpec(),
-                 delay_compensation=False, ubar_step=2e-4) -> None:  # fmt: skip
+    def __init__(
+        self,
+        agent,
+        initial,
+        senders,
+        weights,
+        model: AgentModel,
+        gain,
+        law,
+        *,
+        threshold=None,
+        period=math.inf,
+        monitoring=None,
+        delay_compensation=False,
+        ubar_step=2e-4,
+    ) -> None:
         self.agent = agent
         self.model = model
         self.gain = np.asarray(gain, dtype=float)
@@ -70,6 +83,7 @@ class ConsensusAgent:
         self.delay_compensation = delay_compensation
         self.ubar_step = ubar_step
         self.senders = [int(j) for j in senders]
+        monitoring = monitoring or MonitoringSpec()
         n, m = model.n, model.m
         self.n = n
         self._slot = {j: slice((2 + k) * n, (3 + k) * n) for k, j in enumerate(self.senders)}
@@ -138,8 +152,9 @@ class ConsensusAgent:
     def control(self, z: np.ndarray) -> np.ndarray:
         """u_i of law (2.23) or (2.61) on the current estimates; z of shape (n_z,) or (n_z, k)."""
         own = self.replica(z) if self.law == "etc_b" else self.state(z)
-        diff = sum(a * (own - self.estimate(z, j)) for j, a in zip(self.senders, self.weights,
-                                                                     strict=True))  # fmt: skip
+        diff = sum(
+            a * (own - self.estimate(z, j)) for j, a in zip(self.senders, self.weights, strict=True)
+        )
         return self.gain @ diff if np.ndim(diff) else np.zeros(self.model.m)
 
     def applied_control(self, z: np.ndarray) -> np.ndarray:
@@ -223,9 +238,11 @@ class ConsensusAgent:
         """x, xhat, u, ||e||, h and the neighbour estimates est<j> on the output grid."""
         x, x_hat = self.state(z), self.replica(z)
         columns = {
-            "x": x.T, "xhat": x_hat.T, "u": self.applied_control(z).T,
+            "x": x.T,
+            "xhat": x_hat.T,
+            "u": self.applied_control(z).T,
             "e_norm": np.linalg.norm(x - x_hat, axis=0),
-        }  # fmt: skip
+        }
         if self.threshold is not None:
             columns["h"] = np.broadcast_to(self.threshold(t), np.shape(t))
         for j in self.senders:

@@ -48,8 +48,9 @@ def ultimate_bounds(
     N = topology.n
     R = np.eye(N) if unit_r else np.diag(topology.left_eigenvector())
     F1, F2, lo, hi = _pieces(topology, np.asarray(P, float), c, np.asarray(B, float), R)
-    H1 = h1_matrix(np.asarray(A, float), np.asarray(B, float), np.asarray(P, float), tau, mu,
-                   lipschitz)  # fmt: skip
+    H1 = h1_matrix(
+        np.asarray(A, float), np.asarray(B, float), np.asarray(P, float), tau, mu, lipschitz
+    )
     H2 = -np.kron(R, P @ H1 @ P)
     lam_h2 = float(np.linalg.eigvalsh(0.5 * (H2 + H2.T)).min())
     size = (
@@ -61,10 +62,14 @@ def ultimate_bounds(
     n1, n2 = np.linalg.norm(F1, 2), np.linalg.norm(F2, 2)
     sqrt_factor = 2.0 * math.sqrt(hi / lo) / lam_h2 * size
     return {
-        "r1": float(n1 * factor), "r2": float(n2 * factor),
-        "r1_sqrt": float(n1 * sqrt_factor), "r2_sqrt": float(n2 * sqrt_factor),
-        "lambda_min_H2": lam_h2, "norm_F1": float(n1), "norm_F2": float(n2),
-    }  # fmt: skip
+        "r1": float(n1 * factor),
+        "r2": float(n2 * factor),
+        "r1_sqrt": float(n1 * sqrt_factor),
+        "r2_sqrt": float(n2 * sqrt_factor),
+        "lambda_min_H2": lam_h2,
+        "norm_F1": float(n1),
+        "norm_F2": float(n2),
+    }
 
 
 def seyboth_r2(topology: Topology, c0: float) -> float:

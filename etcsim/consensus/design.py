@@ -141,9 +141,11 @@ def riccati_design(A, B, lipschitz, tau, mu, eps_q) -> Design:
             Q = scipy.linalg.solve_continuous_are(A, B, eps_q * np.eye(n), np.eye(m) / (2 * tau))
         else:
             Q = scipy.linalg.solve_continuous_are(
-                A, np.hstack([B, np.eye(n)]), (lipschitz / mu + eps_q) * np.eye(n),
+                A,
+                np.hstack([B, np.eye(n)]),
+                (lipschitz / mu + eps_q) * np.eye(n),
                 scipy.linalg.block_diag(np.eye(m) / (2 * tau), -np.eye(n) / (mu * lipschitz)),
-            )  # fmt: skip
+            )
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise InfeasibleDesign(f"gain design: Riccati equation unsolvable ({exc})") from None
     Q = 0.5 * (Q + Q.T)

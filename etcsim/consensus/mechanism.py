@@ -9,12 +9,12 @@ import numpy as np
 
 from etcsim.analysis.figures import plot_components, plot_errors, plot_raster, plot_series
 from etcsim.analysis.metrics import signal_matrix, xi_norm
+from etcsim.config import config, param
 from etcsim.consensus.agent import ConsensusAgent, ConsensusNetwork
 from etcsim.consensus.bounds import iet_lower_bound, tau1_corrected, ultimate_bounds
 from etcsim.consensus.design import Design, DesignSpec, InfeasibleDesign, search, verify
 from etcsim.consensus.graph import algebraic_connectivity
 from etcsim.consensus.model import AgentModel, Nonlinearity, SineTerm, ZeroTerm
-from etcsim.config import config, param
 from etcsim.engine.topology import Topology
 from etcsim.triggers import ExpDecayThreshold, Threshold
 
@@ -81,8 +81,13 @@ class ConsensusParams:
         if self.initial_state is not None and any(len(x) != n for x in self.initial_state):
             return [("initial_state", f"expected rows of {n} entries")]
         if isinstance(self.f, SineTerm) and self.lipschitz < abs(self.f.gain):
-            return [("lipschitz", f"expected l >= |gain| = {abs(self.f.gain)} for the sine term, "
-                                  f"found {self.lipschitz}")]  # fmt: skip
+            return [
+                (
+                    "lipschitz",
+                    f"expected l >= |gain| = {abs(self.f.gain)} for the sine term, "
+                    f"found {self.lipschitz}",
+                )
+            ]
         try:
             AgentModel.from_spec(self.A, self.B, self.f, self.lipschitz)
         except ValueError as exc:
@@ -110,8 +115,17 @@ class GainResult:
 
 def _bounds(params: ConsensusParams, topology: Topology, design: Design, c: float) -> dict:
     d = design
-    return ultimate_bounds(topology, np.array(params.A), np.array(params.B), d.P, d.tau, d.mu,
-                           params.lipschitz, c, params.threshold.lower)  # fmt: skip
+    return ultimate_bounds(
+        topology,
+        np.array(params.A),
+        np.array(params.B),
+        d.P,
+        d.tau,
+        d.mu,
+        params.lipschitz,
+        c,
+        params.threshold.lower,
+    )
 
 
 @functools.lru_cache(maxsize=32)
@@ -151,8 +165,11 @@ def build_behaviours(initial, model, gain, law, topology, topologies, **options)
     out = []
     for i in range(topology.n):
         senders = np.flatnonzero(union[i])
-        out.append(ConsensusAgent(i, initial, senders, topology.adjacency[i, senders], model,
-                                  gain, law, **options))  # fmt: skip
+        out.append(
+            ConsensusAgent(
+                i, initial, senders, topology.adjacency[i, senders], model, gain, law, **options
+            )
+        )
     return out
 
 
@@ -208,11 +225,17 @@ class _Consensus:
         ]:
             topo = Topology.from_spec(spec)
             if topo.n != n_agents:
-                return [(key, f"expected {n_agents} agents (consensus initial states), "
-                              f"found {topo.n}")]  # fmt: skip
+                return [
+                    (key, f"expected {n_agents} agents (consensus initial states), found {topo.n}")
+                ]
             if not topo.is_strongly_connected():
-                return [(key, "expected a strongly connected graph (assumption A2), "
-                              "found one that is not")]  # fmt: skip
+                return [
+                    (
+                        key,
+                        "expected a strongly connected graph (assumption A2), "
+                        "found one that is not",
+                    )
+                ]
         try:
             resolve_gains(p, Topology.from_spec(scenario.graph))
         except InfeasibleDesign as exc:
@@ -228,10 +251,18 @@ class _Consensus:
         p = scenario.params
         gains = resolve_gains(p, topology)
         return build_behaviours(
-            p.initial(), self.model(p), gains.gain, p.law, topology, topologies,
-            threshold=p.threshold, period=p.period, monitoring=scenario.monitoring,
-            delay_compensation=p.delay_compensation, ubar_step=p.ubar_step,
-        )  # fmt: skip
+            p.initial(),
+            self.model(p),
+            gains.gain,
+            p.law,
+            topology,
+            topologies,
+            threshold=p.threshold,
+            period=p.period,
+            monitoring=scenario.monitoring,
+            delay_compensation=p.delay_compensation,
+            ubar_step=p.ubar_step,
+        )
 
     def design_report(self, scenario) -> dict:
         """K, c, a(L), r1, r2, the LMI margin and the corrected tau_1 of the scenario's design."""
@@ -242,14 +273,33 @@ class _Consensus:
         bounds = _bounds(p, topology, d, g.c)
         x0 = p.initial()
         xi0 = float(np.linalg.norm(x0 - topology.left_eigenvector() @ x0))
-        tau1 = tau1_corrected(topology, np.array(p.A), np.array(p.B), d.P, d.tau, d.mu,
-                              p.lipschitz, g.c, p.threshold.lower, p.threshold.upper, xi0)  # fmt: skip
+        tau1 = tau1_corrected(
+            topology,
+            np.array(p.A),
+            np.array(p.B),
+            d.P,
+            d.tau,
+            d.mu,
+            p.lipschitz,
+            g.c,
+            p.threshold.lower,
+            p.threshold.upper,
+            xi0,
+        )
         return {
-            "K": d.K.tolist(), "c": g.c, "a_L": g.a_l, "tau": d.tau, "mu": d.mu,
-            "P": d.P.tolist(), "lmi_max_eig": d.lmi_max_eig, "r1": bounds["r1"],
-            "r2": bounds["r2"], "r1_sqrt": bounds["r1_sqrt"], "r2_sqrt": bounds["r2_sqrt"],
+            "K": d.K.tolist(),
+            "c": g.c,
+            "a_L": g.a_l,
+            "tau": d.tau,
+            "mu": d.mu,
+            "P": d.P.tolist(),
+            "lmi_max_eig": d.lmi_max_eig,
+            "r1": bounds["r1"],
+            "r2": bounds["r2"],
+            "r1_sqrt": bounds["r1_sqrt"],
+            "r2_sqrt": bounds["r2_sqrt"],
             "tau1_corrected": tau1,
-        }  # fmt: skip
+        }
 
     def metrics(self, scenario, topology, events, signals, reports) -> dict:
         """xi norms, bounds r1/r2, error confinement, receiver mismatch, §6.5 bound ratio."""
@@ -264,8 +314,10 @@ class _Consensus:
         """Figs. 2.6 (states), 2.7 (raster, ||e_i|| against h_i) and 2.8 (||xi|| with r1, r2)."""
         t, x = signal_matrix(signals, "x", topology.n)
         report = self.design_report(scenario)
-        paths = [plot_components(t, x, folder / "states.png", "Synchronisation (Fig. 2.6)"),
-                 plot_raster(events, topology.n, scenario.horizon, folder / "broadcasts.png")]  # fmt: skip
+        paths = [
+            plot_components(t, x, folder / "states.png", "Synchronisation (Fig. 2.6)"),
+            plot_raster(events, topology.n, scenario.horizon, folder / "broadcasts.png"),
+        ]
         if "e_norm" in signals.column_names and "h" in signals.column_names:
             paths.append(plot_errors(signals, topology.n, folder / "errors.png"))
         paths.append(
@@ -276,7 +328,7 @@ class _Consensus:
                 "Synchronisation error (Fig. 2.8)",
                 log=True,
                 lines={"r1 (2.36)": report["r1"], "r2 (2.62)": report["r2"]},
-            )  # fmt: skip
+            )
         )
         return paths
 

@@ -37,13 +37,23 @@ __all__ = [
 ]
 
 _FUNCTIONS = {
-    "sin": np.sin, "cos": np.cos, "tan": np.tan, "tanh": np.tanh, "exp": np.exp, "log": np.log,
-    "sqrt": np.sqrt, "abs": np.abs, "arctan": np.arctan,
-}  # fmt: skip
+    "sin": np.sin,
+    "cos": np.cos,
+    "tan": np.tan,
+    "tanh": np.tanh,
+    "exp": np.exp,
+    "log": np.log,
+    "sqrt": np.sqrt,
+    "abs": np.abs,
+    "arctan": np.arctan,
+}
 _BINARY = {
-    ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
-    ast.Div: operator.truediv, ast.Pow: operator.pow,
-}  # fmt: skip
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.Pow: operator.pow,
+}
 _UNARY = {ast.USub: operator.neg, ast.UAdd: operator.pos}
 
 
@@ -85,8 +95,10 @@ def compile_expression(text: str, n: int) -> Callable[[np.ndarray, np.ndarray], 
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
             fn = _FUNCTIONS.get(node.func.id)
             if fn is None or len(node.args) != 1 or node.keywords:
-                raise ValueError(f"unknown function {node.func.id!r}; expected one of "
-                                 f"{', '.join(_FUNCTIONS)} with one argument")  # fmt: skip
+                raise ValueError(
+                    f"unknown function {node.func.id!r}; expected one of "
+                    f"{', '.join(_FUNCTIONS)} with one argument"
+                )
             arg = build(node.args[0])
             return lambda x, t: fn(arg(x, t))
         raise ValueError(f"unsupported construct {ast.dump(node)[:40]!r} in {text!r}")

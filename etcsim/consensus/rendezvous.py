@@ -20,9 +20,9 @@ import numpy as np
 
 from etcsim.analysis.figures import plot_raster, plot_series, plot_trajectories
 from etcsim.analysis.metrics import disagreement, signal_matrix, xi_norm
+from etcsim.config import config, param
 from etcsim.consensus.mechanism import build_behaviours, common_metrics
 from etcsim.consensus.model import AgentModel, ZeroTerm
-from etcsim.config import config, param
 from etcsim.engine.topology import Topology
 from etcsim.triggers import ConstantThreshold, Threshold
 
@@ -80,8 +80,13 @@ class _Rendezvous:
                     (key, f"expected {n} agents (rendezvous.initial_positions), found {topo.n}")
                 ]
             if not topo.is_strongly_connected():
-                return [(key, "expected a strongly connected graph (rendezvous needs it), "
-                              "found a disconnected one")]  # fmt: skip
+                return [
+                    (
+                        key,
+                        "expected a strongly connected graph (rendezvous needs it), "
+                        "found a disconnected one",
+                    )
+                ]
         return []
 
     def behaviours(self, scenario, topology, topologies, seeds):
@@ -89,10 +94,16 @@ class _Rendezvous:
         p = scenario.params
         model = p.model()
         return build_behaviours(
-            np.array(p.initial_positions, dtype=float), model, -p.gain * np.eye(model.n),
-            _LAWS[p.communication], topology, topologies, threshold=p.threshold,
-            period=p.period, monitoring=scenario.monitoring,
-        )  # fmt: skip
+            np.array(p.initial_positions, dtype=float),
+            model,
+            -p.gain * np.eye(model.n),
+            _LAWS[p.communication],
+            topology,
+            topologies,
+            threshold=p.threshold,
+            period=p.period,
+            monitoring=scenario.monitoring,
+        )
 
     def metrics(self, scenario, topology, events, signals, reports) -> dict:
         """disagreement_final (V of spec 02 §7), xi norms, confinement, §6.5 bound ratio."""
@@ -103,8 +114,11 @@ class _Rendezvous:
             "disagreement_final": float(disagreement(x, topology)[-1]),
             "xi_norm_max_second_half": float(xi[t >= 0.5 * scenario.horizon].max()),
         }
-        out.update(common_metrics(scenario, topology, signals, reports, p.model(),
-                                  p.communication == "etc"))  # fmt: skip
+        out.update(
+            common_metrics(
+                scenario, topology, signals, reports, p.model(), p.communication == "etc"
+            )
+        )
         return out
 
     def figures(self, scenario, topology, events, signals, folder):
@@ -114,10 +128,13 @@ class _Rendezvous:
             plot_trajectories(x, folder / "trajectories.png", "Rendezvous trajectories"),
             plot_raster(events, topology.n, scenario.horizon, folder / "broadcasts.png"),
             plot_series(
-                t, {"V(t)": disagreement(x, topology), "||xi(t)||": xi_norm(x, topology)},
-                folder / "disagreement.png", "Disagreement", log=True,
+                t,
+                {"V(t)": disagreement(x, topology), "||xi(t)||": xi_norm(x, topology)},
+                folder / "disagreement.png",
+                "Disagreement",
+                log=True,
             ),
-        ]  # fmt: skip
+        ]
 
 
 RENDEZVOUS = _Rendezvous()

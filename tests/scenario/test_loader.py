@@ -47,7 +47,7 @@ def test_resolved_yaml_loads_back_to_the_same_scenario(tmp_path):
     [
         (
             "name: x\nmodel: rendezvous\nhorizon: 1\ngraph: {edges: [[1,2]]}\ncolour: red\n",
-            r"x\.yaml: colour: unknown key; expected one of: name, model",
+            r"x\.yaml: colour: unknown key; expected one of: name, description, model",
         ),
         (
             "name: x\nmodel: rendezvous\nhorizon: soon\ngraph: {edges: [[1,2]]}\n",
