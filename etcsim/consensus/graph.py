@@ -2,15 +2,30 @@
 
 from __future__ import annotations
 
+import networkx as nx
 import numpy as np
 import scipy.linalg
 
 from etcsim.engine.topology import Topology
 
-__all__ = ["algebraic_connectivity"]
+__all__ = ["algebraic_connectivity", "as_topology"]
 
 
-def algebraic_connectivity(topology: Topology) -> float:
+def as_topology(graph: Topology | np.ndarray | nx.Graph) -> Topology:
+    """A `Topology` from itself, an adjacency matrix (row = receiver) or a networkx graph.
+
+    A networkx edge ``u -> v`` with attribute ``weight`` (default 1) means v receives from u;
+    nodes are taken in sorted order.
+    """
+    if isinstance(graph, Topology):
+        return graph
+    if isinstance(graph, nx.Graph):
+        adj = nx.to_numpy_array(graph, nodelist=sorted(graph.nodes), weight="weight").T
+        return Topology(adj)
+    return Topology(np.asarray(graph, dtype=float))
+
+
+def algebraic_connectivity(graph: Topology | np.ndarray | nx.Graph) -> float:
     """Generalized algebraic connectivity (2.1).
 
     a(L) = min over x != 0 with r^T x = 0 of x^T (R L + L^T R) x / (2 x^T R x), computed as the
@@ -22,6 +37,7 @@ def algebraic_connectivity(topology: Topology) -> float:
     ValueError
         If the graph is not strongly connected.
     """
+    topology = as_topology(graph)
     r = topology.left_eigenvector()
     lap = topology.laplacian()
     R = np.diag(r)

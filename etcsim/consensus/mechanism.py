@@ -311,7 +311,11 @@ class _Consensus:
         return out
 
     def figures(self, scenario, topology, events, signals, folder):
-        """Figs. 2.6 (states), 2.7 (raster, ||e_i|| against h_i) and 2.8 (||xi|| with r1, r2)."""
+        """Figs. 2.6 (states), 2.7 (raster, ||e_i|| against h_i) and 2.8 (||xi|| with r1, r2).
+
+        For Fig. 2.8 the same scenario is also run with the other communication modes
+        (continuous and both ETC laws), so the curves can be compared as in the thesis.
+        """
         t, x = signal_matrix(signals, "x", topology.n)
         report = self.design_report(scenario)
         paths = [
@@ -320,17 +324,25 @@ class _Consensus:
         ]
         if "e_norm" in signals.column_names and "h" in signals.column_names:
             paths.append(plot_errors(signals, topology.n, folder / "errors.png"))
-        paths.append(
-            plot_series(
-                t,
-                {f"||xi|| ({scenario.params.law})": xi_norm(x, topology)},
-                folder / "xi.png",
-                "Synchronisation error (Fig. 2.8)",
-                log=True,
-                lines={"r1 (2.36)": report["r1"], "r2 (2.62)": report["r2"]},
-            )
-        )
+        curves = {f"{scenario.params.law} (this run)": xi_norm(x, topology)}
+        for law in ("continuous", "etc_a", "etc_b"):
+            if law != scenario.params.law:
+                curves[law] = _xi_of(scenario, law, topology)
+        lines = {"r1 (2.36)": report["r1"], "r2 (2.62)": report["r2"]}
+        title = "Synchronisation error (Fig. 2.8)"
+        paths.append(plot_series(t, curves, folder / "xi.png", title, log=True, lines=lines))
         return paths
+
+
+def _xi_of(scenario, law: str, topology: Topology) -> np.ndarray:
+    """||xi(t)|| of the same scenario under another law, on the same output grid."""
+    import dataclasses
+
+    from etcsim.runner import simulate
+
+    other = dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, law=law))
+    _, x = signal_matrix(simulate(other).signals, "x", topology.n)
+    return xi_norm(x, topology)
 
 
 CONSENSUS = _Consensus()

@@ -9,12 +9,13 @@ The nonlinearity ``f`` is chosen in the scenario (``consensus.f``) by ``kind``:
   sin, cos, tan, tanh, exp, log, sqrt, abs, arctan; parsed with `ast` and evaluated with numpy,
   never with ``eval`` on untrusted names.
 
-A Python callable ``f(x, t)`` can be passed through the API (`AgentModel.with_function`).
+* ``python``: a Python callable ``f(x, t)``, through the API only (`PythonTerm`).
 """
 
 from __future__ import annotations
 
 import ast
+import dataclasses
 import operator
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,6 +32,7 @@ __all__ = [
     "ConstantDrift",
     "ExpressionTerm",
     "Nonlinearity",
+    "PythonTerm",
     "SineTerm",
     "ZeroTerm",
     "compile_expression",
@@ -139,7 +141,29 @@ class ExpressionTerm:
     components: tuple[str, ...] = param(doc="one expression per state component")
 
 
-Nonlinearity = Annotated[ZeroTerm | ConstantDrift | SineTerm | ExpressionTerm, Tag("kind")]
+@config
+class PythonTerm:
+    """A user-supplied Python callable f(x, t), through the API only (not from YAML).
+
+    ``x`` has shape (n,) or (n, k); ``f`` returns the same shape. Build the scenario, then
+    ``dataclasses.replace`` its ``consensus.f`` with ``PythonTerm(function=f)``.
+    """
+
+    kind: Literal["python"] = param("python", doc="nonlinearity: a Python callable (API only)")
+    function: Callable | None = dataclasses.field(
+        default=None, metadata={"doc": "the callable f(x, t)", "internal": True}
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        """A callable is required; YAML cannot provide one."""
+        if not callable(self.function):
+            return [("kind", "expected a Python callable, which only the API can supply")]
+        return []
+
+
+Nonlinearity = Annotated[
+    ZeroTerm | ConstantDrift | SineTerm | ExpressionTerm | PythonTerm, Tag("kind")
+]
 
 
 @dataclass(frozen=True)
@@ -199,6 +223,8 @@ class AgentModel:
                 return out
 
             return cls(A, B, sine, lipschitz, None)
+        if isinstance(term, PythonTerm):
+            return cls(A, B, term.function, lipschitz, None)
         if len(term.components) != n:
             raise ValueError(f"expected {n} expressions, found {len(term.components)}")
         parts = [compile_expression(text, n) for text in term.components]
@@ -207,10 +233,6 @@ class AgentModel:
             return np.stack([np.broadcast_to(p(x, t), x.shape[1:]) for p in parts]).astype(float)
 
         return cls(A, B, expression, lipschitz, None)
-
-    def with_function(self, f: Callable, lipschitz: float) -> AgentModel:
-        """The same A, B with a user-supplied nonlinearity f(x, t) (API only)."""
-        return AgentModel(self.A, self.B, f, lipschitz, None)
 
     @property
     def kappa(self) -> float:

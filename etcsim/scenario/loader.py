@@ -151,6 +151,5 @@ def load_scenario(
 def dump_scenario(scenario: Scenario) -> str:
     """The fully resolved scenario as YAML; loading it gives back an equal scenario."""
     data = to_data(scenario)
-    data.pop("params")
     data[scenario.model] = to_data(scenario.params)
     return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)

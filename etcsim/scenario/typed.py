@@ -192,9 +192,16 @@ def build(cls: type, data: Any, file: str, path: str = "") -> Any:
 
 
 def to_data(obj: Any) -> Any:
-    """Plain YAML-ready data from a configuration object (tuples become lists)."""
+    """Plain YAML-ready data from a configuration object (tuples become lists).
+
+    Fields not read from YAML (``internal`` metadata) are left out.
+    """
     if dataclasses.is_dataclass(obj):
-        return {f.name: to_data(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        return {
+            f.name: to_data(getattr(obj, f.name))
+            for f in dataclasses.fields(obj)
+            if not f.metadata.get("internal")
+        }
     if isinstance(obj, tuple | list):
         return [to_data(v) for v in obj]
     if isinstance(obj, dict):

@@ -149,3 +149,29 @@ def test_zeno_is_one_line_exit_1(tmp_path):
     assert proc.returncode == 1
     assert proc.stderr.strip().startswith("error: zeno: agent ")
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_design_prints_gains_and_bounds(capsys):
+    assert cli.main(["design", str(SCENARIOS / "consensus_six_agents.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "c      = 2251.4" in out and "a(L)   = 0.5" in out
+    assert "r1     = 0.110205" in out and "r2     = 0.213921" in out
+    assert "LMI    = -11.5775" in out
+    assert "-0.04703" in out
+
+
+def test_infeasible_design_is_one_line_exit_2(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(
+        (SCENARIOS / "consensus_six_agents.yaml").read_text().replace("tau: 1125.7", "tau: 1.0")
+    )
+    proc = _etcsim("design", str(path))
+    assert proc.returncode == 2
+    line = proc.stderr.strip()
+    assert line.startswith(f"error: {path}: consensus.gains: LMI (2.31c) violated")
+    assert "\n" not in line
+
+
+def test_design_needs_a_model_with_gains():
+    proc = _etcsim("design", str(SCENARIOS / "rendezvous.yaml"))
+    assert proc.returncode == 2 and "expected a model with a gain design" in proc.stderr

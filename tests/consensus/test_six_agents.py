@@ -211,9 +211,23 @@ def test_iet_bound_holds_with_delay():
     assert run.summary["metrics"]["max_receiver_error"] > 1e-3
 
 
-@pytest.mark.parametrize("name", ["three_vehicles", "seyboth_average", "rendezvous_square"])
+def _shipped_etc_scenarios():
+    from etcsim.cli import shipped_scenarios
+    from etcsim.scenario import load_scenario
+
+    names = []
+    for path in shipped_scenarios():
+        s = load_scenario(path)
+        law = getattr(s.params, "law", None) or getattr(s.params, "communication", None)
+        covered = path.stem in ("consensus_six_agents", "consensus_six_agents_etc_b")
+        if law in ("etc_a", "etc_b", "etc") and not covered:
+            names.append(path.stem)
+    return names
+
+
+@pytest.mark.parametrize("name", _shipped_etc_scenarios())
 def test_bound_and_confinement_in_every_shipped_example(name):
-    """Items 5-6 on the other shipped examples."""
+    """Items 5-6 on every other shipped ETC scenario (the six-agent pair is tested above)."""
     run = simulate(scenario(name))
     m = run.summary["metrics"]
     assert m["error_excess_max"] <= 1e-8
@@ -261,3 +275,23 @@ def test_reset_semantics_with_delay(compensate):
         assert settled < 1e-9
     else:
         assert settled > 1e-2
+
+
+def test_python_callable_nonlinearity_through_the_api():
+    """A user callable equal to the §2.7 sine term reproduces the library term's events."""
+    import dataclasses
+
+    from etcsim.consensus.model import PythonTerm
+
+    def f(x, t):
+        out = np.zeros_like(x)
+        out[3] = -0.333 * np.sin(x[2])
+        return out
+
+    base = scenario("consensus_six_agents", "horizon=1.0")
+    custom = dataclasses.replace(
+        base, params=dataclasses.replace(base.params, f=PythonTerm(function=f))
+    )
+    a, b = broadcast_times(simulate(base)), broadcast_times(simulate(custom))
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_allclose(x, y, atol=1e-12)

@@ -181,3 +181,19 @@ def test_nominal_flow_compensates_a_constant_drift():
     model = AgentModel.from_spec(np.zeros((1, 1)), np.ones((1, 1)),
                                  ConstantDrift(value=(1.5,)), 0.0)  # fmt: skip
     assert model.flow(np.array([2.0]), 1.0, 1.2)[0] == pytest.approx(2.3, abs=1e-12)
+
+
+def test_graph_inputs_agree():
+    """a(L) from a Topology, an adjacency matrix and a weighted networkx DiGraph."""
+    import networkx as nx
+
+    from etcsim.consensus.graph import as_topology
+
+    adj = np.array([[0, 1, 0], [0, 0, 1], [2, 1, 0]], dtype=float)
+    g = nx.DiGraph()
+    for i in range(3):
+        for j in range(3):
+            if adj[i, j]:
+                g.add_edge(j, i, weight=adj[i, j])  # j -> i: i receives from j
+    np.testing.assert_array_equal(as_topology(g).adjacency, adj)
+    assert algebraic_connectivity(g) == pytest.approx(algebraic_connectivity(adj), abs=1e-12)
