@@ -2,7 +2,8 @@
 
 A mechanism is a module-level object with:
 
-* ``Params``: its configuration class (the scenario section named after the model);
+* ``Params``: its configuration class: the scenario section named after the model, or after
+  its ``section`` attribute where several models share one (``cpf`` and ``coordination``);
 * ``check(scenario) -> list[(key, message)]``: semantic checks of the scenario;
 * ``behaviours(scenario, topology, topologies, seeds) -> list[Behaviour]``;
 * ``metrics(scenario, topology, events, signals, reports) -> dict``: the summary's ``metrics``,
@@ -17,7 +18,18 @@ from __future__ import annotations
 
 from etcsim.consensus.mechanism import CONSENSUS
 from etcsim.consensus.rendezvous import RENDEZVOUS
+from etcsim.cpf.mechanism import COORDINATION, CPF
 
-__all__ = ["MODELS"]
+__all__ = ["MODELS", "section_of"]
 
-MODELS = {"rendezvous": RENDEZVOUS, "consensus": CONSENSUS}
+MODELS = {
+    "rendezvous": RENDEZVOUS,
+    "consensus": CONSENSUS,
+    "cpf": CPF,
+    "coordination": COORDINATION,
+}
+
+
+def section_of(model: str) -> str:
+    """The scenario key holding the model's parameters: its ``section``, else its name."""
+    return getattr(MODELS[model], "section", model)

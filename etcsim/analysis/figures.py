@@ -12,10 +12,18 @@ import numpy as np  # noqa: E402
 import pyarrow as pa  # noqa: E402
 import pyarrow.compute as pc  # noqa: E402
 
-__all__ = ["plot_components", "plot_errors", "plot_raster", "plot_series", "plot_trajectories"]
+__all__ = [
+    "plot_components",
+    "plot_errors",
+    "plot_raster",
+    "plot_series",
+    "plot_trajectories",
+    "save_figure",
+]
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """Lay out, write as PNG (without a software stamp, so bytes do not depend on it), close."""
     fig.tight_layout()
     fig.savefig(path, dpi=120, metadata={"Software": None})
     plt.close(fig)
@@ -31,7 +39,7 @@ def plot_trajectories(x: np.ndarray, path: Path, title: str) -> Path:
         ax.plot(x[-1, i, 0], x[-1, i, 1], "x", color=line.get_color())
     ax.set(xlabel="x1", ylabel="x2", title=title, aspect="equal")
     ax.legend(fontsize="small")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_raster(events: pa.Table, n_agents: int, horizon: float, path: Path) -> Path:
@@ -51,7 +59,7 @@ def plot_raster(events: pa.Table, n_agents: int, horizon: float, path: Path) -> 
         title=f"Broadcasts ({t.size} in all)",
     )
     ax.set_yticks(range(1, n_agents + 1))
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_series(
@@ -75,7 +83,7 @@ def plot_series(
     ax.set(xlabel="t [s]", title=title)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_components(t: np.ndarray, x: np.ndarray, path: Path, title: str) -> Path:
@@ -89,7 +97,7 @@ def plot_components(t: np.ndarray, x: np.ndarray, path: Path, title: str) -> Pat
     axes[0, 0].set_title(title)
     axes[0, 0].legend(fontsize="x-small", ncol=min(6, x.shape[1]))
     axes[-1, 0].set_xlabel("t [s]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_errors(signals: pa.Table, n_agents: int, path: Path) -> Path:
@@ -109,4 +117,4 @@ def plot_errors(signals: pa.Table, n_agents: int, path: Path) -> Path:
     axes[0, 0].legend(fontsize="x-small")
     axes[0, 0].set_title("Error against threshold (Fig. 2.7b)")
     axes[-1, 0].set_xlabel("t [s]")
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -8,7 +8,14 @@ import pyarrow.compute as pc
 
 from etcsim.engine.topology import Topology
 
-__all__ = ["disagreement", "event_summary", "inter_event_times", "signal_matrix", "xi_norm"]
+__all__ = [
+    "disagreement",
+    "event_summary",
+    "inter_event_times",
+    "scalar_matrix",
+    "signal_matrix",
+    "xi_norm",
+]
 
 
 def signal_matrix(signals: pa.Table, name: str, n_agents: int) -> tuple[np.ndarray, np.ndarray]:
@@ -24,6 +31,16 @@ def signal_matrix(signals: pa.Table, name: str, n_agents: int) -> tuple[np.ndarr
         raise ValueError("signals are not on one common grid for every agent")
     values = np.stack([signals.column(c).to_numpy() for c in columns], axis=-1)
     return t[::n_agents], values.reshape(k, n_agents, len(columns))
+
+
+def scalar_matrix(signals: pa.Table, name: str, n_agents: int) -> tuple[np.ndarray, np.ndarray]:
+    """Times (k,) and values (k, N) of the scalar signal `name`."""
+    t = signals.column("t").to_numpy()
+    agent = signals.column("agent").to_numpy()
+    k = len(t) // n_agents
+    if k * n_agents != len(t) or not np.array_equal(agent, np.tile(np.arange(1, n_agents + 1), k)):
+        raise ValueError("signals are not on one common grid for every agent")
+    return t[::n_agents], signals.column(name).to_numpy().reshape(k, n_agents)
 
 
 def disagreement(x: np.ndarray, topology: Topology) -> np.ndarray:

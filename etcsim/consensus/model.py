@@ -5,18 +5,15 @@ The nonlinearity ``f`` is chosen in the scenario (``consensus.f``) by ``kind``:
 * ``zero``: f = 0 (the segment dynamics are then linear time invariant);
 * ``constant``: f = value, a drift such as the common speed v_d of §2.4 (still LTI);
 * ``sine``: the §2.7 term, f_out = gain sin(x_in) (1-based components);
-* ``expression``: one expression per component in ``x1..xn``, ``t``, numbers and the functions
-  sin, cos, tan, tanh, exp, log, sqrt, abs, arctan; parsed with `ast` and evaluated with numpy,
-  never with ``eval`` on untrusted names.
+* ``expression``: one expression per component in ``x1..xn`` and ``t``, in the safe language
+  of `etcsim.expressions`.
 
 * ``python``: a Python callable ``f(x, t)``, through the API only (`PythonTerm`).
 """
 
 from __future__ import annotations
 
-import ast
 import dataclasses
-import operator
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Annotated, Literal
@@ -26,6 +23,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from etcsim.config import Tag, config, param
+from etcsim.expressions import compile_expression
 
 __all__ = [
     "AgentModel",
@@ -35,77 +33,7 @@ __all__ = [
     "PythonTerm",
     "SineTerm",
     "ZeroTerm",
-    "compile_expression",
 ]
-
-_FUNCTIONS = {
-    "sin": np.sin,
-    "cos": np.cos,
-    "tan": np.tan,
-    "tanh": np.tanh,
-    "exp": np.exp,
-    "log": np.log,
-    "sqrt": np.sqrt,
-    "abs": np.abs,
-    "arctan": np.arctan,
-}
-_BINARY = {
-    ast.Add: operator.add,
-    ast.Sub: operator.sub,
-    ast.Mult: operator.mul,
-    ast.Div: operator.truediv,
-    ast.Pow: operator.pow,
-}
-_UNARY = {ast.USub: operator.neg, ast.UAdd: operator.pos}
-
-
-def compile_expression(text: str, n: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """Compile an expression in ``x1..xn`` and ``t`` into ``fn(x, t)``, x of shape (n, ...).
-
-    Raises
-    ------
-    ValueError
-        Naming the offending name or construct.
-    """
-    try:
-        tree = ast.parse(text, mode="eval")
-    except SyntaxError:
-        raise ValueError(f"expected an arithmetic expression, found {text!r}") from None
-    names = {f"x{k + 1}": k for k in range(n)}
-
-    def build(node):
-        if isinstance(node, ast.Expression):
-            return build(node.body)
-        if isinstance(node, ast.Constant) and isinstance(node.value, int | float):
-            value = float(node.value)
-            return lambda x, t: value
-        if isinstance(node, ast.Name):
-            if node.id in names:
-                k = names[node.id]
-                return lambda x, t: x[k]
-            if node.id == "t":
-                return lambda x, t: t
-            if node.id == "pi":
-                return lambda x, t: np.pi
-            raise ValueError(f"unknown name {node.id!r}; expected x1..x{n}, t or pi")
-        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-            op, left, right = _BINARY[type(node.op)], build(node.left), build(node.right)
-            return lambda x, t: op(left(x, t), right(x, t))
-        if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
-            op, operand = _UNARY[type(node.op)], build(node.operand)
-            return lambda x, t: op(operand(x, t))
-        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
-            fn = _FUNCTIONS.get(node.func.id)
-            if fn is None or len(node.args) != 1 or node.keywords:
-                raise ValueError(
-                    f"unknown function {node.func.id!r}; expected one of "
-                    f"{', '.join(_FUNCTIONS)} with one argument"
-                )
-            arg = build(node.args[0])
-            return lambda x, t: fn(arg(x, t))
-        raise ValueError(f"unsupported construct {ast.dump(node)[:40]!r} in {text!r}")
-
-    return build(tree)
 
 
 @config
@@ -227,10 +155,12 @@ class AgentModel:
             return cls(A, B, term.function, lipschitz, None)
         if len(term.components) != n:
             raise ValueError(f"expected {n} expressions, found {len(term.components)}")
-        parts = [compile_expression(text, n) for text in term.components]
+        names = [f"x{k + 1}" for k in range(n)] + ["t"]
+        parts = [compile_expression(text, names) for text in term.components]
 
         def expression(x, t):
-            return np.stack([np.broadcast_to(p(x, t), x.shape[1:]) for p in parts]).astype(float)
+            values = [p(*x, t) for p in parts]
+            return np.stack([np.broadcast_to(v, x.shape[1:]) for v in values]).astype(float)
 
         return cls(A, B, expression, lipschitz, None)
 

@@ -111,7 +111,7 @@ def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
 
 def parse_scenario(data: dict, file: str) -> Scenario:
     """Validate raw data into a `Scenario`, including the model's own section."""
-    from etcsim.models import MODELS
+    from etcsim.models import MODELS, section_of
 
     data = dict(data)
     model = data.get("model")
@@ -119,9 +119,10 @@ def parse_scenario(data: dict, file: str) -> Scenario:
         found = "nothing" if model is None else repr(model)
         raise ScenarioError(file, "model", f"expected one of {', '.join(MODELS)}, found {found}")
     mechanism = MODELS[model]
-    section = data.pop(model, None)
+    key = section_of(model)
+    section = data.pop(key, None)
     scenario = build(Scenario, data, file)
-    params = build(mechanism.Params, section, file, model)
+    params = build(mechanism.Params, section, file, key)
     scenario = dataclasses.replace(scenario, params=params)
     for key, message in mechanism.check(scenario):
         raise ScenarioError(file, key, message)
@@ -150,6 +151,8 @@ def load_scenario(
 
 def dump_scenario(scenario: Scenario) -> str:
     """The fully resolved scenario as YAML; loading it gives back an equal scenario."""
+    from etcsim.models import section_of
+
     data = to_data(scenario)
-    data[scenario.model] = to_data(scenario.params)
+    data[section_of(scenario.model)] = to_data(scenario.params)
     return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)

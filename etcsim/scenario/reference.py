@@ -84,7 +84,11 @@ def reference_markdown() -> str:
         return "\n".join(lines)
 
     parts = [table(reference_rows())]
+    sections: dict[str, list[str]] = {}
     for name, mechanism in MODELS.items():
-        rows = reference_rows(mechanism.Params, f"{name}.")
-        parts.append(f"Section `{name}:` (model `{name}`)\n\n" + table(rows))
+        sections.setdefault(getattr(mechanism, "section", name), []).append(name)
+    for section, models in sections.items():
+        rows = reference_rows(MODELS[models[0]].Params, f"{section}.")
+        names = ", ".join(f"`{m}`" for m in models)
+        parts.append(f"Section `{section}:` (model {names})\n\n" + table(rows))
     return "\n\n".join(parts) + "\n"

@@ -21,8 +21,9 @@ from etcsim.consensus.design import (
     verify,
 )
 from etcsim.consensus.graph import algebraic_connectivity
-from etcsim.consensus.model import AgentModel, ExpressionTerm, SineTerm, compile_expression
+from etcsim.consensus.model import AgentModel, ExpressionTerm, SineTerm
 from etcsim.engine.topology import Topology
+from etcsim.expressions import compile_expression
 
 ADJ = np.array(
     [[0, 0, 0, 0, 0, 1], [1, 0, 0, 0, 0, 1], [0, 1, 0, 0, 1, 0],
@@ -166,12 +167,24 @@ def test_sine_term_and_expression_language_agree():
 
 @pytest.mark.parametrize(
     ("text", "match"),
-    [("__import__('os')", "unknown function"), ("x9", "unknown name 'x9'"),
+    [("__import__('os')", "unknown function"), ("x9", "unknown name 'x9'; expected one of x1"),
      ("x1 +", "expected an arithmetic expression"), ("x1.real", "unsupported construct")],
 )  # fmt: skip
 def test_expression_language_is_safe(text, match):
     with pytest.raises(ValueError, match=match):
-        compile_expression(text, 4)
+        compile_expression(text, ["x1", "x2", "x3", "x4"])
+
+
+def test_expression_backends_agree():
+    """The same text compiled for numpy and for CasADi gives the same numbers."""
+    import casadi as ca
+
+    text = "50*cos(gamma) + tanh(gamma)**2 - abs(gamma)/sqrt(2)"
+    num = compile_expression(text, ["gamma"])
+    sym = ca.SX.sym("g")
+    fn = ca.Function("f", [sym], [compile_expression(text, ["gamma"], backend="casadi")(sym)])
+    for g in (-1.3, 0.0, 0.7):
+        assert float(fn(g)) == pytest.approx(float(num(g)), rel=1e-14)
 
 
 def test_nominal_flow_compensates_a_constant_drift():

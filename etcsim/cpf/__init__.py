@@ -1,0 +1,1 @@
+"""Cooperative path following of input-constrained vehicles with MPC and ETC (thesis Ch. 3)."""

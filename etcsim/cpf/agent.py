@@ -1,0 +1,476 @@
+"""Behaviours of cooperative path following (spec 03 §5): vehicles with MPC, or the ideal
+coordination model, each with its ETC replica and neighbour estimates.
+
+``cpf`` vehicle, z = [core, gammahat_i, gammahat_ij (j in N_i)], core = [x, y, w_x, w_y, psi, gamma,
+u, r, v_gamma, v_c]. Between ticks the inputs are held (ZOH) and the unicycle is linear in
+w = u (cos psi, sin psi): x' = w_x, y' = w_y, w' = r S w, psi' = r, gamma' = v_gamma, and every
+estimate runs on the nominal model gammahat' = v_d (3.31), (3.32). So each segment is linear
+time invariant and propagated exactly. At every tick (Algorithm 3.1, steps 4-7) the vehicle
+computes v_c (3.26), its speed u = g (v_d + v_c) (3.39), the path error and the MPC input
+(v_gamma, r), the auxiliary law (3.45) standing in when IPOPT fails.
+
+``coordination`` agent, z = [gamma, gammahat_i, gammahat_ij]: ideal path following (3.19),
+gamma' = v_d + v_c with v_c evaluated continuously (a nonlinear segment, solve_ivp).
+
+Trigger (3.33)-(3.34): |gamma_i - gammahat_i| - eta_i(t) >= 0 broadcasts gamma_i and resets the
+replica. A reception applies the delay-compensated reset (3.36):
+gammahat_ij = gamma_j(t_sent) + v_d (t_recv - t_sent).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from etcsim.cpf.coordination import correction_speed
+from etcsim.cpf.model import lyapunov, lyapunov_law, path_error
+from etcsim.engine.behaviour import LtiDynamics, Outgoing, Reset, Trigger, next_multiple
+
+__all__ = ["CoordinationAgent", "CoordinationNetwork", "CpfNetwork", "CpfVehicle", "VehicleCore"]
+
+CORE = ("x", "y", "wx", "wy", "psi", "gamma", "u", "r", "v_gamma", "v_c")
+_C = {name: k for k, name in enumerate(CORE)}
+
+
+class VehicleCore:
+    """One vehicle's kinematics, path, MPC and tick computation (no communication).
+
+    Parameters
+    ----------
+    index : int
+        0-based vehicle id.
+    path : Path
+    mpc : PathFollowerMpc
+        Built solver of this vehicle.
+    limits : dict
+        ``u_min, u_max, r_max``.
+    gains : tuple of float
+        (k1, k2, k3) of the auxiliary law.
+    coordination : dict
+        ``v_d, k_c, mu`` of (3.26).
+    """
+
+    def __init__(self, index, path, mpc, limits, gains, coordination) -> None:
+        self.index, self.path, self.mpc = index, path, mpc
+        self.limits, self.gains, self.coord = limits, gains, coordination
+        self.ticks: list[tuple] = []
+
+    def initial(self, x, y, psi, gamma) -> np.ndarray:
+        """Core state before the first tick."""
+        zc = np.zeros(len(CORE))
+        zc[[_C["x"], _C["y"], _C["psi"], _C["gamma"]]] = x, y, psi, gamma
+        return zc
+
+    def lti_block(self, zc) -> tuple[np.ndarray, np.ndarray]:
+        """(M, b) of the core's segment dynamics under its held inputs."""
+        r, v_gamma = zc[_C["r"]], zc[_C["v_gamma"]]
+        M = np.zeros((len(CORE), len(CORE)))
+        M[_C["x"], _C["wx"]] = M[_C["y"], _C["wy"]] = 1.0
+        M[_C["wx"], _C["wy"]], M[_C["wy"], _C["wx"]] = -r, r
+        b = np.zeros(len(CORE))
+        b[_C["psi"]], b[_C["gamma"]] = r, v_gamma
+        return M, b
+
+    def error(self, zc) -> tuple[float, float, float]:
+        """Path-following error (3.4) of the current pose."""
+        xd, yd, _, _, psi_p = self.path.at(zc[_C["gamma"]])
+        return path_error(zc[_C["x"]], zc[_C["y"]], zc[_C["psi"]], xd, yd, psi_p)
+
+    def tick(self, t, zc, estimates, weights) -> np.ndarray:
+        """Steps 4-7 of Algorithm 3.1: v_c, u, MPC input; returns the core with new held inputs."""
+        c = self.coord
+        zc = zc.copy()
+        gamma = zc[_C["gamma"]]
+        v_c = float(correction_speed(gamma, estimates, weights, c["v_d"], c["k_c"], c["mu"]))
+        _, _, g, kappa, _ = self.path.at(gamma)
+        u = g * (c["v_d"] + v_c)
+        ex, ey, epsi = self.error(zc)
+        k1, k2, k3 = self.gains
+        fallback = lyapunov_law(ex, ey, epsi, g, kappa, u, k1, k2, k3)
+        sol = self.mpc.solve(np.array([ex, ey, epsi, gamma]), v_c, np.asarray(estimates), fallback)
+        psi = zc[_C["psi"]]
+        zc[_C["u"]], zc[_C["r"]], zc[_C["v_gamma"]], zc[_C["v_c"]] = u, sol.r, sol.v_gamma, v_c
+        zc[_C["wx"]], zc[_C["wy"]] = u * math.cos(psi), u * math.sin(psi)
+        self.ticks.append(
+            (t, lyapunov(ex, ey, epsi, k3), sol.solve_ms, sol.success, sol.contractive_residual)
+        )
+        return zc
+
+    def columns(self, t, Zc) -> dict[str, np.ndarray]:
+        """Signals of the core on the output grid (Zc of shape (10, k))."""
+        geo = self.path.sample(Zc[_C["gamma"]])
+        dx, dy = Zc[_C["x"]] - geo[0], Zc[_C["y"]] - geo[1]
+        c, s = np.cos(geo[4]), np.sin(geo[4])
+        ex, ey = c * dx + s * dy, -s * dx + c * dy
+        epsi = np.angle(np.exp(1j * (Zc[_C["psi"]] - geo[4])))
+        names = ("x", "y", "psi", "gamma", "u", "r", "v_gamma", "v_c")
+        out = {name: Zc[_C[name]] for name in names}
+        out.update(ex=ex, ey=ey, epsi=epsi, V=lyapunov(ex, ey, epsi, self.gains[2]))
+        return out
+
+    def report(self) -> dict:
+        """Per-tick log: (t, V, solve ms, success, contractive residual)."""
+        return {"ticks": self.ticks}
+
+
+class _Etc:
+    """Replica, estimates, trigger and messages shared by both ETC behaviours.
+
+    Layout: the replica at ``offset`` and one estimate per neighbour after it.
+    """
+
+    def _setup_etc(
+        self,
+        agent,
+        offset,
+        neighbours,
+        weights,
+        gamma0_all,
+        comm,
+        v_d,
+        threshold,
+        monitoring,
+        init,
+        compensation,
+    ) -> np.ndarray:
+        self.agent, self.v_d = agent, v_d
+        self.neighbours = [int(j) for j in neighbours]
+        self.weights = np.asarray(weights, dtype=float)
+        self.comm, self.threshold, self.compensation = comm, threshold, compensation
+        self._hat = offset
+        self._slot = {j: offset + 1 + k for k, j in enumerate(self.neighbours)}
+        self.triggers = ()
+        if comm.mode == "etc":
+            period = monitoring.Ts if monitoring.mode == "sampled" else None
+            self.triggers = (Trigger("gamma_error", self._g, mode=monitoring.mode, period=period),)
+        values = np.zeros(1 + len(self.neighbours))
+        if init == "exact":
+            values[0] = gamma0_all[agent]
+            values[1:] = [gamma0_all[j] for j in self.neighbours]
+        return values
+
+    def _g(self, t, z):
+        return np.abs(z[self._gamma] - z[self._hat]) - self.threshold(t)
+
+    def estimates(self, z) -> np.ndarray:
+        """gammahat_ij for every neighbour j, in `neighbours` order."""
+        return z[[self._slot[j] for j in self.neighbours]] if self.neighbours else np.zeros(0)
+
+    def _estimator_offsets(self, b: np.ndarray) -> None:
+        b[self._hat] = self.v_d
+        for slot in self._slot.values():
+            b[slot] = self.v_d
+
+    def _broadcast(self, z) -> Reset:
+        z = z.copy()
+        z[self._hat] = z[self._gamma]
+        return Reset(z, (Outgoing("gamma", np.array([z[self._gamma]]), 64),))
+
+    def on_trigger(self, t, z, name) -> Reset:
+        """(3.34): broadcast gamma_i and reset the replica."""
+        return self._broadcast(z)
+
+    def on_message(self, t, z, msg) -> Reset:
+        """(3.36): reset gammahat_ij, compensating the transport delay with the nominal model."""
+        z = z.copy()
+        value = float(msg.payload[0])
+        if self.compensation:
+            value += self.v_d * (t - msg.t_sent)
+        z[self._slot[msg.src]] = value
+        return Reset(z)
+
+    def on_topology(self, t, z, adjacency) -> Reset:
+        """Chapter 3 assumes a fixed graph (A1.2); only the weights change."""
+        self.weights = adjacency[self.agent, self.neighbours]
+        return Reset(z)
+
+    def _etc_columns(self, t, z) -> dict[str, np.ndarray]:
+        out = {"gamma_hat": z[self._hat], "gamma_err": np.abs(z[self._gamma] - z[self._hat])}
+        if self.comm.mode == "etc":
+            out["eta"] = np.broadcast_to(self.threshold(t), np.shape(t))
+        for j in self.neighbours:
+            out[f"est{j + 1}"] = z[self._slot[j]]
+        return out
+
+    def _comm_tick(self, after: float) -> float:
+        return next_multiple(after, self.comm.period) if self.comm.mode == "periodic" else math.inf
+
+    def _periodic_due(self, t) -> bool:
+        p = self.comm.period
+        return self.comm.mode == "periodic" and abs(t / p - round(t / p)) < 1e-6
+
+
+class CpfVehicle(_Etc):
+    """A vehicle of the full loop: `VehicleCore` plus ETC (see the module docstring)."""
+
+    def __init__(
+        self,
+        core: VehicleCore,
+        pose0,
+        gamma0_all,
+        neighbours,
+        weights,
+        *,
+        comm,
+        tick,
+        v_d,
+        threshold,
+        monitoring,
+        init,
+        compensation,
+    ) -> None:
+        self.core, self.tick_period = core, tick
+        self._gamma = _C["gamma"]
+        n_core = len(CORE)
+        etc = self._setup_etc(
+            core.index,
+            n_core,
+            neighbours,
+            weights,
+            gamma0_all,
+            comm,
+            v_d,
+            threshold,
+            monitoring,
+            init,
+            compensation,
+        )
+        z0 = np.concatenate([core.initial(*pose0, gamma0_all[core.index]), etc])
+        z0[:n_core] = core.tick(0.0, z0[:n_core], self.estimates(z0), self.weights)
+        self.z0 = z0
+        self._rebuild(z0)
+
+    def _rebuild(self, z) -> None:
+        n = len(z)
+        M, b = np.zeros((n, n)), np.zeros(n)
+        m, bc = self.core.lti_block(z[: len(CORE)])
+        M[: len(CORE), : len(CORE)], b[: len(CORE)] = m, bc
+        self._estimator_offsets(b)
+        self._lti = LtiDynamics(M, b)
+
+    def lti(self) -> LtiDynamics:
+        """Exact segments under the held inputs."""
+        return self._lti
+
+    def derivative(self, t, z):
+        """dz/dt of the current segment."""
+        return self._lti.matrix @ z + self._lti.offset
+
+    def next_tick(self, after: float) -> float:
+        """MPC ticks every delta, and periodic broadcasts."""
+        return min(next_multiple(after, self.tick_period), self._comm_tick(after))
+
+    def on_tick(self, t, z) -> Reset:
+        """Periodic broadcast if due, then Algorithm 3.1 steps 4-7 at MPC ticks."""
+        reset = self._broadcast(z) if self._periodic_due(t) else Reset(z)
+        z = reset.z
+        if abs(t / self.tick_period - round(t / self.tick_period)) < 1e-6:
+            z = z.copy()
+            z[: len(CORE)] = self.core.tick(t, z[: len(CORE)], self.estimates(z), self.weights)
+            self._rebuild(z)
+        return Reset(z, reset.outbox)
+
+    def sample(self, t, z):
+        """Pose, inputs, path error, V, gamma and estimation errors."""
+        columns = self.core.columns(t, z[: len(CORE)])
+        columns.update(self._etc_columns(t, z))
+        return {self.agent: columns}
+
+    def position(self, z):
+        """(x, y) in metres."""
+        return z[[_C["x"], _C["y"]]]
+
+    def report(self) -> dict:
+        """The core's tick log."""
+        return self.core.report()
+
+
+class CpfNetwork:
+    """Continuous (oracle) communication for the full loop: every core reads the true gammas."""
+
+    triggers = ()
+
+    def __init__(self, cores, poses, gamma0, adjacency, tick) -> None:
+        self.agent, self.cores, self.tick_period = 0, cores, tick
+        self.adjacency = adjacency
+        self.z0 = np.concatenate(
+            [c.initial(*p, g) for c, p, g in zip(cores, poses, gamma0, strict=True)]
+        )
+        self.z0 = self._tick(0.0, self.z0)
+
+    def _split(self, z):
+        n = len(CORE)
+        return [z[k * n : (k + 1) * n] for k in range(len(self.cores))]
+
+    def _tick(self, t, z):
+        parts = self._split(z)
+        gammas = np.array([p[_C["gamma"]] for p in parts])
+        out = []
+        for core, zc in zip(self.cores, parts, strict=True):
+            nb = np.flatnonzero(self.adjacency[core.index])
+            out.append(core.tick(t, zc, gammas[nb], self.adjacency[core.index, nb]))
+        z = np.concatenate(out)
+        n = len(z)
+        M, b = np.zeros((n, n)), np.zeros(n)
+        k = len(CORE)
+        for i, (core, zc) in enumerate(zip(self.cores, out, strict=True)):
+            m, bc = core.lti_block(zc)
+            M[i * k : (i + 1) * k, i * k : (i + 1) * k], b[i * k : (i + 1) * k] = m, bc
+        self._lti = LtiDynamics(M, b)
+        return z
+
+    def lti(self) -> LtiDynamics:
+        """Exact segments under the held inputs."""
+        return self._lti
+
+    def derivative(self, t, z):
+        """dz/dt of the current segment."""
+        return self._lti.matrix @ z + self._lti.offset
+
+    def next_tick(self, after):
+        """MPC ticks."""
+        return next_multiple(after, self.tick_period)
+
+    def on_tick(self, t, z) -> Reset:
+        """Every vehicle's tick with oracle neighbour parameters."""
+        return Reset(self._tick(t, z))
+
+    def on_trigger(self, t, z, name):  # pragma: no cover - no triggers
+        raise AssertionError("continuous communication has no triggers")
+
+    on_message = on_trigger
+
+    def on_topology(self, t, z, adjacency) -> Reset:
+        """New weights."""
+        self.adjacency = adjacency
+        return Reset(z)
+
+    def sample(self, t, z):
+        """Per-vehicle core signals."""
+        k = len(CORE)
+        return {c.index: c.columns(t, z[c.index * k : (c.index + 1) * k]) for c in self.cores}
+
+    def position(self, z):
+        """Not a vehicle."""
+        return None
+
+    def report(self) -> dict:
+        """Every core's tick log."""
+        return {"ticks": [row for c in self.cores for row in c.ticks]}
+
+
+class CoordinationAgent(_Etc):
+    """Ideal path following (3.19) with ETC: gamma' = v_d + v_c, v_c from (3.26) continuously."""
+
+    def __init__(
+        self,
+        agent,
+        gamma0_all,
+        neighbours,
+        weights,
+        *,
+        comm,
+        v_d,
+        k_c,
+        mu,
+        threshold,
+        monitoring,
+        init,
+        compensation,
+    ) -> None:
+        self.k_c, self.mu = k_c, mu
+        self._gamma = 0
+        etc = self._setup_etc(
+            agent,
+            1,
+            neighbours,
+            weights,
+            gamma0_all,
+            comm,
+            v_d,
+            threshold,
+            monitoring,
+            init,
+            compensation,
+        )
+        self.z0 = np.concatenate([[gamma0_all[agent]], etc])
+
+    def v_c(self, z):
+        """(3.26) on the current estimates."""
+        return correction_speed(z[0], self.estimates(z), self.weights, self.v_d, self.k_c, self.mu)
+
+    def lti(self):
+        """The tanh makes segments nonlinear."""
+        return None
+
+    def derivative(self, t, z):
+        """gamma' = v_d + v_c; every estimate advances at v_d."""
+        dz = np.zeros_like(z)
+        dz[0] = self.v_d + self.v_c(z)
+        self._estimator_offsets(dz)
+        return dz
+
+    def next_tick(self, after):
+        """Periodic broadcasts only."""
+        return self._comm_tick(after)
+
+    def on_tick(self, t, z) -> Reset:
+        """Periodic broadcast."""
+        return self._broadcast(z) if self._periodic_due(t) else Reset(z)
+
+    def sample(self, t, z):
+        """gamma, v_c and the estimation signals."""
+        columns = {"gamma": z[0], "v_c": self.v_c(z)}
+        columns.update(self._etc_columns(t, z))
+        return {self.agent: columns}
+
+    def position(self, z):
+        """Not a vehicle."""
+        return None
+
+
+class CoordinationNetwork:
+    """Continuous communication (Theorem 3.1): gamma' = v_d - K tanh(mu L gamma / v_d)."""
+
+    triggers = ()
+
+    def __init__(self, gamma0, adjacency, v_d, k_c, mu) -> None:
+        self.agent, self.z0 = 0, np.array(gamma0, dtype=float)
+        self.v_d, self.k_c, self.mu = v_d, k_c, mu
+        self.laplacian = np.diag(adjacency.sum(axis=1)) - adjacency
+
+    def v_c(self, z):
+        """(3.23) with true neighbour parameters."""
+        return -self.k_c * np.tanh(self.mu * (self.laplacian @ z) / self.v_d)
+
+    def lti(self):
+        """Nonlinear."""
+        return None
+
+    def derivative(self, t, z):
+        """The stacked closed loop."""
+        return self.v_d + self.v_c(z)
+
+    def next_tick(self, after):
+        """No ticks."""
+        return math.inf
+
+    def on_trigger(self, t, z, name):  # pragma: no cover - no triggers
+        raise AssertionError("continuous communication has no triggers")
+
+    on_tick = on_message = on_trigger
+
+    def on_topology(self, t, z, adjacency) -> Reset:
+        """New Laplacian."""
+        self.laplacian = np.diag(adjacency.sum(axis=1)) - adjacency
+        return Reset(z)
+
+    def sample(self, t, z):
+        """gamma and v_c per agent."""
+        vc = self.v_c(z)
+        return {i: {"gamma": z[i], "v_c": vc[i]} for i in range(len(self.z0))}
+
+    def position(self, z):
+        """Not a vehicle."""
+        return None

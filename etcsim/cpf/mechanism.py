@@ -1,0 +1,330 @@
+"""The ``cpf`` and ``coordination`` models: cooperative path following (thesis Ch. 3).
+
+Both read the scenario section ``cpf:``. ``cpf`` simulates unicycles with the MPC path follower;
+``coordination`` the ideal path-following model (3.19), for fast sweeps and the theorems'
+exact setting.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Literal
+
+import numpy as np
+
+from etcsim.analysis.figures import plot_raster
+from etcsim.analysis.metrics import scalar_matrix
+from etcsim.config import config, param
+from etcsim.cpf import figures
+from etcsim.cpf.agent import (
+    CoordinationAgent,
+    CoordinationNetwork,
+    CpfNetwork,
+    CpfVehicle,
+    VehicleCore,
+)
+from etcsim.cpf.coordination import condition_margins
+from etcsim.cpf.mpc import MpcSpec, PathFollowerMpc
+from etcsim.cpf.paths import PathsSpec, build_paths, path_count
+from etcsim.engine.topology import Topology
+from etcsim.triggers import ExpDecayThreshold, Threshold
+
+__all__ = ["COORDINATION", "CPF", "CpfParams"]
+
+log = logging.getLogger(__name__)
+
+
+@config
+class VehicleInit:
+    """Initial pose and path parameter of one vehicle."""
+
+    x: float = param(doc="initial x, in m")
+    y: float = param(doc="initial y, in m")
+    psi: float = param(0.0, doc="initial yaw, in rad")
+    gamma: float = param(0.0, doc="initial path parameter")
+
+
+@config
+class VehicleSpec:
+    """Unicycles (3.2) with input set (3.3), and their initial states."""
+
+    u_min: float = param(0.2, doc="minimum surge speed u_min > 0, in m/s", gt=0.0)
+    u_max: float = param(2.0, doc="maximum surge speed, in m/s", gt=0.0)
+    r_max: float = param(0.2, doc="turn-rate bound, in rad/s", gt=0.0)
+    initial: tuple[VehicleInit, ...] = param(doc="one initial state per vehicle")
+
+
+@config
+class CoordinationSpec:
+    """Correction speed (3.26): v_c = -k_c tanh(mu sum_j (z_i - zhat_ij))."""
+
+    k_c: float = param(0.008, doc="coordination gain k_c, satisfying (3.24)", gt=0.0)
+    tanh_gain: float = param(1.0, doc="tanh gain mu (1 = thesis (3.26))", gt=0.0)
+
+
+@config
+class CommSpec:
+    """How neighbours learn each other's path parameter."""
+
+    mode: Literal["etc", "continuous", "periodic"] = param(
+        "etc", doc="event-triggered, continuous (oracle, Theorem 3.1) or periodic broadcasts"
+    )
+    period: float = param(1.0, doc="broadcast period of periodic communication, in s", gt=0.0)
+
+
+@config
+class LyapunovSpec:
+    """Gains of the auxiliary law (3.45), satisfying (3.46)."""
+
+    k1: tuple[float, ...] = param(doc="k1 per vehicle")
+    k2: float = param(0.06, doc="k2", gt=0.0)
+    k3: float = param(0.09, doc="k3", gt=0.0)
+
+
+@config
+class ChecksSpec:
+    """What to do when Condition 3.1, (3.24), (3.44) or (3.46) fails."""
+
+    on_violation: Literal["error", "warn"] = param("error", doc="refuse to run, or only warn")
+    tolerance: float = param(1e-9, doc="relative tolerance of the margins", ge=0.0)
+
+
+@config
+class CpfParams:
+    """Section ``cpf:`` of a scenario (spec 03)."""
+
+    tick: float = param(0.2, doc="MPC sampling interval delta, in s", gt=0.0)
+    v_d: float = param(0.02, doc="constant desired speed of the path parameters", gt=0.0)
+    vehicles: VehicleSpec = param(doc="vehicles")
+    paths: PathsSpec = param(doc="one path per vehicle")
+    coordination: CoordinationSpec = param(default_factory=CoordinationSpec, doc="(3.26)")
+    comm: CommSpec = param(default_factory=CommSpec, doc="communication mode")
+    threshold: Threshold = param(
+        default_factory=lambda: ExpDecayThreshold(c0=0.005, c1=0.1, c2=0.2),
+        doc="trigger threshold eta(t) = c0 + c1 exp(-c2 t) (Table 3.3: eps = c0)",
+    )
+    estimator_init: Literal["exact", "zero"] = param(
+        "exact", doc="estimates start at the true initial parameters, or at 0 (author's code)"
+    )
+    delay_compensation: bool = param(True, doc="delay-compensated reset (3.36)")
+    mpc: MpcSpec = param(default_factory=MpcSpec, doc="MPC path follower")
+    lyapunov: LyapunovSpec = param(doc="auxiliary Lyapunov law")
+    checks: ChecksSpec = param(default_factory=ChecksSpec, doc="solvability checks")
+
+
+def _margins(scenario) -> dict[str, float]:
+    p = scenario.params
+    paths = build_paths(p.paths)
+    g0 = [v.gamma for v in p.vehicles.initial]
+    reach = (p.v_d + p.mpc.v_gamma_max) * scenario.horizon
+    gammas = np.linspace(min(g0) - 1.0, max(g0) + reach + 1.0, 2001)
+    return condition_margins(
+        paths,
+        gammas,
+        v_d=p.v_d,
+        k_c=p.coordination.k_c,
+        u_min=p.vehicles.u_min,
+        u_max=p.vehicles.u_max,
+        r_max=p.vehicles.r_max,
+        v_max=p.mpc.v_gamma_max,
+        k1=p.lyapunov.k1,
+        k2=p.lyapunov.k2,
+        k3=p.lyapunov.k3,
+    )
+
+
+_CHECK_KEYS = {
+    "C1.1": "cpf.v_d",
+    "C1.2": "cpf.vehicles",
+    "C1.3": "cpf.vehicles.r_max",
+    "(3.24)": "cpf.coordination.k_c",
+    "(3.44)": "cpf.mpc.v_gamma_max",
+    "(3.46a)": "cpf.lyapunov.k1",
+    "(3.46b)": "cpf.lyapunov.k2",
+}
+
+
+class _Cpf:
+    """The ``cpf`` mechanism (full loop), and with ``full=False`` the ``coordination`` one."""
+
+    Params = CpfParams
+    section = "cpf"
+
+    def __init__(self, full: bool) -> None:
+        self.full = full
+
+    def check(self, scenario) -> list[tuple[str, str]]:
+        """Sizes, an undirected connected graph (A1.2) and the solvability conditions."""
+        p = scenario.params
+        n = len(p.vehicles.initial)
+        if path_count(p.paths) != n:
+            return [
+                ("cpf.paths", f"expected {n} paths (one per vehicle), found {path_count(p.paths)}")
+            ]
+        if len(p.lyapunov.k1) != n:
+            return [("cpf.lyapunov.k1", f"expected {n} values, found {len(p.lyapunov.k1)}")]
+        topo = Topology.from_spec(scenario.graph)
+        if topo.n != n:
+            return [("graph", f"expected {n} vehicles (cpf.vehicles.initial), found {topo.n}")]
+        if not np.array_equal(topo.adjacency > 0, topo.adjacency.T > 0):
+            return [("graph", "expected an undirected graph (Chapter 3), found a directed one")]
+        if not topo.is_strongly_connected():
+            return [("graph", "expected a connected graph, found a disconnected one")]
+        if p.vehicles.u_min >= p.vehicles.u_max:
+            return [("cpf.vehicles.u_max", f"expected u_max > u_min = {p.vehicles.u_min}")]
+        for name, margin in _margins(scenario).items():
+            if margin < -p.checks.tolerance * max(1.0, abs(margin)):
+                key = _CHECK_KEYS[name.split()[0]]
+                message = f"expected condition {name} to hold, found it violated by {-margin:.3g}"
+                if p.checks.on_violation == "error":
+                    return [(key, message)]
+                log.warning("%s: %s", key, message)
+        return []
+
+    def condition_report(self, scenario) -> dict[str, float]:
+        """Every margin of the solvability conditions (>= 0 holds)."""
+        return _margins(scenario)
+
+    def behaviours(self, scenario, topology, topologies, seeds):
+        """Vehicles (or coordination agents), each with its own solver built here, in the worker."""
+        p = scenario.params
+        gamma0 = np.array([v.gamma for v in p.vehicles.initial])
+        c = p.coordination
+        if not self.full:
+            if p.comm.mode == "continuous":
+                return [CoordinationNetwork(gamma0, topology.adjacency, p.v_d, c.k_c, c.tanh_gain)]
+            agents = []
+            for i in range(topology.n):
+                nb = topology.in_neighbours(i)
+                agents.append(
+                    CoordinationAgent(
+                        i,
+                        gamma0,
+                        nb,
+                        topology.adjacency[i, nb],
+                        comm=p.comm,
+                        v_d=p.v_d,
+                        k_c=c.k_c,
+                        mu=c.tanh_gain,
+                        threshold=p.threshold,
+                        monitoring=scenario.monitoring,
+                        init=p.estimator_init,
+                        compensation=p.delay_compensation,
+                    )
+                )
+            return agents
+        paths = build_paths(p.paths)
+        cores = []
+        for i in range(topology.n):
+            nb = topology.in_neighbours(i)
+            mpc = PathFollowerMpc(
+                paths[i],
+                p.tick,
+                p.mpc,
+                p.vehicles.r_max,
+                (p.lyapunov.k1[i], p.lyapunov.k2, p.lyapunov.k3),
+                p.v_d,
+                c.k_c,
+                c.tanh_gain,
+                topology.adjacency[i, nb],
+            ).build()
+            limits = {
+                "u_min": p.vehicles.u_min,
+                "u_max": p.vehicles.u_max,
+                "r_max": p.vehicles.r_max,
+            }
+            coord = {"v_d": p.v_d, "k_c": c.k_c, "mu": c.tanh_gain}
+            gains = (p.lyapunov.k1[i], p.lyapunov.k2, p.lyapunov.k3)
+            cores.append(VehicleCore(i, paths[i], mpc, limits, gains, coord))
+        poses = [(v.x, v.y, v.psi) for v in p.vehicles.initial]
+        if p.comm.mode == "continuous":
+            return [CpfNetwork(cores, poses, gamma0, topology.adjacency, p.tick)]
+        return [
+            CpfVehicle(
+                core,
+                poses[i],
+                gamma0,
+                topology.in_neighbours(i),
+                topology.adjacency[i, topology.in_neighbours(i)],
+                comm=p.comm,
+                tick=p.tick,
+                v_d=p.v_d,
+                threshold=p.threshold,
+                monitoring=scenario.monitoring,
+                init=p.estimator_init,
+                compensation=p.delay_compensation,
+            )
+            for i, core in enumerate(cores)
+        ]
+
+    def metrics(self, scenario, topology, events, signals, reports) -> dict:
+        """Coordination, estimation, input and MPC metrics (spec 03 §8.2 outputs)."""
+        p = scenario.params
+        t, gamma = scalar_matrix(signals, "gamma", topology.n)
+        spread = gamma.max(axis=1) - gamma.min(axis=1)
+        z = gamma / p.v_d
+        xi = np.linalg.norm(z - z.mean(axis=1, keepdims=True), axis=1)
+        out = {
+            "final_gamma_spread": float(spread[-1]),
+            "max_gamma_spread": float(spread.max()),
+            "final_xi_norm": float(xi[-1]),
+            "iae_xi": float(np.trapezoid(xi, t)),
+            "outside_theory": scenario.channel.loss.model != "none"
+            or any(ln.loss is not None for ln in scenario.channel.links),
+        }
+        if p.comm.mode != "continuous":
+            out["max_receiver_error"] = _receiver_error(signals, gamma, topology)
+        if p.comm.mode == "etc":
+            err = signals.column("gamma_err").to_numpy()
+            eta = signals.column("eta").to_numpy()
+            out["gamma_error_excess_max"] = float(np.max(err - eta))
+        kinds = events.column("kind").to_numpy(zero_copy_only=False)
+        sent = events.column("t").to_numpy()[kinds == "broadcast"]
+        out["last_broadcast_t"] = float(sent.max()) if sent.size else None
+        if self.full:
+            out.update(_mpc_metrics(signals, topology, reports))
+        return out
+
+    def figures(self, scenario, topology, events, signals, folder):
+        """Trajectories, inputs, V, gammas, broadcasts and estimation errors (spec 03 §7.5)."""
+        p = scenario.params
+        paths = build_paths(p.paths) if self.full else None
+        out = figures.draw(scenario, topology, signals, folder, paths)
+        out.append(plot_raster(events, topology.n, scenario.horizon, folder / "broadcasts.png"))
+        return out
+
+
+def _receiver_error(signals, gamma, topology) -> float:
+    worst = 0.0
+    for j in range(topology.n):
+        name = f"est{j + 1}"
+        if name not in signals.column_names:
+            continue
+        _, est = scalar_matrix(signals, name, topology.n)
+        gap = np.abs(est - gamma[:, j : j + 1])
+        if np.isfinite(gap).any():
+            worst = max(worst, float(np.nanmax(gap)))
+    return worst
+
+
+def _mpc_metrics(signals, topology, reports) -> dict:
+    ticks = [row for rep in reports.values() for row in rep.get("ticks", ())]
+    solve_ms = np.array([row[2] for row in ticks])
+    _, V = scalar_matrix(signals, "V", topology.n)
+    u = signals.column("u").to_numpy()
+    return {
+        "mpc_failures": int(sum(not row[3] for row in ticks)),
+        "mpc_solves": len(ticks),
+        "mpc_solve_ms_median": float(np.median(solve_ms)),
+        "mpc_solve_ms_p95": float(np.percentile(solve_ms, 95)),
+        "contractive_residual_max": float(max(row[4] for row in ticks)),
+        "V_final_ratio_max": float(np.max(V[-1] / np.maximum(V[0], 1e-300))),
+        "u_min_seen": float(u.min()),
+        "u_max_seen": float(u.max()),
+        "r_abs_max": float(np.abs(signals.column("r").to_numpy()).max()),
+        "v_gamma_abs_max": float(np.abs(signals.column("v_gamma").to_numpy()).max()),
+    }
+
+
+CPF = _Cpf(full=True)
+COORDINATION = _Cpf(full=False)
