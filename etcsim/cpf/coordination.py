@@ -10,7 +10,12 @@ import math
 
 import numpy as np
 
-__all__ = ["condition_margins", "correction_speed", "quiescent_spread_factor"]
+__all__ = [
+    "condition_margins",
+    "correction_speed",
+    "min_inter_event_time",
+    "quiescent_spread_factor",
+]
 
 
 def correction_speed(gamma_i, estimates, weights, v_d, k_c, mu):
@@ -60,3 +65,18 @@ def quiescent_spread_factor(adjacency: np.ndarray) -> float:
         v = -pinv @ adjacency @ np.array(signs)
         best = max(best, float(v.max() - v.min()))
     return best
+
+
+def min_inter_event_time(b: float, threshold, t_k: float) -> float:
+    """Sharper Zeno bound of spec 03 §3.6 for constant v_d: the root tau* of b tau = eta(t_k + tau).
+
+    After an event at t_k the error |gamma - gammahat| grows at most at rate b (k_c for the ideal
+    coordination model, v_max + v_d for the full loop), so the next event is at least tau* later.
+    """
+    from scipy.optimize import brentq
+
+    def gap(tau):
+        return b * tau - float(threshold(t_k + tau))
+
+    hi = float(threshold.upper) / b + 1.0
+    return float(brentq(gap, 0.0, hi, xtol=1e-14))

@@ -23,7 +23,7 @@ from etcsim.cpf.agent import (
     CpfVehicle,
     VehicleCore,
 )
-from etcsim.cpf.coordination import condition_margins
+from etcsim.cpf.coordination import condition_margins, min_inter_event_time
 from etcsim.cpf.mpc import MpcSpec, PathFollowerMpc
 from etcsim.cpf.paths import PathsSpec, build_paths, path_count
 from etcsim.engine.topology import Topology
@@ -278,6 +278,7 @@ class _Cpf:
             err = signals.column("gamma_err").to_numpy()
             eta = signals.column("eta").to_numpy()
             out["gamma_error_excess_max"] = float(np.max(err - eta))
+            out["iet_bound_ratio_min"] = _iet_ratio(events, topology, p, self.full)
         kinds = events.column("kind").to_numpy(zero_copy_only=False)
         sent = events.column("t").to_numpy()[kinds == "broadcast"]
         out["last_broadcast_t"] = float(sent.max()) if sent.size else None
@@ -292,6 +293,26 @@ class _Cpf:
         out = figures.draw(scenario, topology, signals, folder, paths)
         out.append(plot_raster(events, topology.n, scenario.horizon, folder / "broadcasts.png"))
         return out
+
+
+def _iet_ratio(events, topology, p, full: bool) -> float | None:
+    """min over every inter-event interval (the first from t = 0) of IET / tau*(t_k), §3.6."""
+    b = p.mpc.v_gamma_max + p.v_d if full else p.coordination.k_c
+    d = events.to_pydict()
+    ratios = []
+    for i in range(1, topology.n + 1):
+        times = [
+            t
+            for t, k, a in zip(d["t"], d["kind"], d["agent"], strict=True)
+            if k == "broadcast" and a == i
+        ]
+        if not times:
+            continue
+        starts = [0.0, *times[:-1]] if p.estimator_init == "exact" else times[:-1]
+        ends = times if p.estimator_init == "exact" else times[1:]
+        for t0, t1 in zip(starts, ends, strict=True):
+            ratios.append((t1 - t0) / min_inter_event_time(b, p.threshold, t0))
+    return float(min(ratios)) if ratios else None
 
 
 def _receiver_error(signals, gamma, topology) -> float:

@@ -26,7 +26,8 @@ __all__ = [
 
 def wrap_angle(a: float) -> float:
     """Angle in (-pi, pi] (spec 03 §1.3: e_psi is wrapped)."""
-    return math.pi - math.fmod(math.pi - a, 2 * math.pi) if a > math.pi or a <= -math.pi else a
+    w = math.remainder(a, 2 * math.pi)
+    return math.pi if w == -math.pi else w
 
 
 def path_error(x, y, psi, xd, yd, psi_p) -> tuple[float, float, float]:

@@ -40,20 +40,31 @@ def _read_yaml(path: Path) -> dict:
     return data
 
 
+# Keys that choose a family of models: a child that picks another family replaces the mapping.
+_FAMILY_KEYS = ("type", "model", "kind")
+
+
 def _merge(base: dict, child: dict) -> dict:
     out = copy.deepcopy(base)
     for key, value in child.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
+        old = out.get(key)
+        if isinstance(value, dict) and isinstance(old, dict) and not _other_family(old, value):
+            out[key] = _merge(old, value)
         else:
             out[key] = copy.deepcopy(value)
     return out
 
 
+def _other_family(base: dict, child: dict) -> bool:
+    return any(k in child and k in base and child[k] != base[k] for k in _FAMILY_KEYS)
+
+
 def load_raw(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict:
     """Parsed YAML with ``extends:`` resolved (paths relative to the extending file).
 
-    Mappings merge recursively, the extending file winning; lists and scalars are replaced.
+    Mappings merge recursively, the extending file winning; lists and scalars are replaced, and
+    so is a mapping whose ``type``/``model``/``kind`` the extending file changes (another family
+    of models keeps none of the old one's keys).
     """
     path = Path(path)
     data = _read_yaml(path)

@@ -175,3 +175,28 @@ def test_infeasible_design_is_one_line_exit_2(tmp_path):
 def test_design_needs_a_model_with_gains():
     proc = _etcsim("design", str(SCENARIOS / "rendezvous.yaml"))
     assert proc.returncode == 2 and "expected a model with a gain design" in proc.stderr
+
+
+def test_violated_solvability_condition_is_refused(tmp_path):
+    """(3.24) fails for k_c = 0.02 (the author's code value): one line naming the key, exit 2."""
+    proc = _etcsim(
+        "validate", str(SCENARIOS / "cpf_delay.yaml"), "--set", "cpf.coordination.k_c=0.02"
+    )
+    assert proc.returncode == 2
+    line = proc.stderr.strip()
+    assert "\n" not in line
+    assert line.startswith(
+        f"error: {SCENARIOS / 'cpf_delay.yaml'}: cpf.coordination.k_c: "
+        "expected condition (3.24) k_c <= c_u / g_max (vehicle 1) to hold"
+    )
+
+
+def test_violated_condition_only_warns_when_asked(caplog):
+    from etcsim.scenario import load_scenario
+
+    with caplog.at_level("WARNING"):
+        load_scenario(
+            SCENARIOS / "cpf_delay.yaml",
+            ["cpf.coordination.k_c=0.02", "cpf.checks.on_violation=warn"],
+        )
+    assert "(3.24)" in caplog.text

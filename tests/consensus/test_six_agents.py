@@ -39,8 +39,9 @@ def etc_b():
 def test_initial_states_are_matlabs_default_stream(etc_a):
     """§8.1.5: x1 = -5 rand(4,1), x2..6 = 5 rand(4,1) after rng('default'); ||xi(0)|| = 14.2966."""
     x0 = etc_a.scenario.params.initial()
-    np.testing.assert_allclose(x0[0], [-4.07361843, -4.52895969, -0.63493408, -4.56687928],
-                               atol=1e-8)  # fmt: skip
+    np.testing.assert_allclose(
+        x0[0], [-4.07361843, -4.52895969, -0.63493408, -4.56687928], atol=1e-8
+    )
     np.testing.assert_allclose(x0[5], [3.27870350, 0.17855839, 4.24564653, 4.66996624], atol=1e-8)
     t, x = signal_matrix(etc_a.signals, "x", 6)
     assert xi_norm(x, etc_a.topology)[0] == pytest.approx(14.2966, abs=1e-4)
@@ -136,8 +137,16 @@ def centralised_etc_a(run, t_end):
     samples = {}
     grid = np.arange(0.0, t_end + 1e-9, 0.05)
     while t < t_end:
-        sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=1e-12, atol=1e-14,
-                        events=events, dense_output=True)  # fmt: skip
+        sol = solve_ivp(
+            rhs,
+            (t, t_end),
+            y,
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-14,
+            events=events,
+            dense_output=True,
+        )
         hits = [(te[0], i) for i, te in enumerate(sol.t_events) if len(te)]
         t_next, i = min(hits) if hits else (t_end, None)
         for tg in grid[(grid >= t) & (grid < t_next)]:
@@ -250,8 +259,13 @@ def test_three_vehicles_reach_agreement():
 def test_reset_semantics_with_delay(compensate):
     """Item 11: with a 0.2 s delay the receivers' estimates differ from the senders' replicas;
     with delay compensation they agree again once the message has arrived."""
-    run = simulate(scenario("three_vehicles", "channel.delay.value=0.2",
-                            f"consensus.delay_compensation={str(compensate).lower()}"))  # fmt: skip
+    run = simulate(
+        scenario(
+            "three_vehicles",
+            "channel.delay.value=0.2",
+            f"consensus.delay_compensation={str(compensate).lower()}",
+        )
+    )
     sig = run.signals.to_pydict()
     t = np.array(sig["t"])
     in_flight = np.zeros(t.size, dtype=bool)
@@ -266,8 +280,13 @@ def test_reset_semantics_with_delay(compensate):
         if col is None:
             continue
         est = np.array(col, dtype=float)
-        replica = dict(zip(zip(np.round(t, 6)[agent == j], strict=True),
-                           np.array(sig["xhat_1"])[agent == j], strict=True))  # fmt: skip
+        replica = dict(
+            zip(
+                zip(np.round(t, 6)[agent == j], strict=True),
+                np.array(sig["xhat_1"])[agent == j],
+                strict=True,
+            )
+        )
         for k in np.flatnonzero(np.isfinite(est) & ~in_flight):
             gaps.append(abs(est[k] - replica[(round(t[k], 6),)]))
     settled = max(gaps)

@@ -26,15 +26,26 @@ from etcsim.engine.topology import Topology
 from etcsim.expressions import compile_expression
 
 ADJ = np.array(
-    [[0, 0, 0, 0, 0, 1], [1, 0, 0, 0, 0, 1], [0, 1, 0, 0, 1, 0],
-     [0, 0, 1, 0, 0, 0], [0, 0, 1, 1, 0, 0], [0, 1, 0, 0, 1, 0]], dtype=float,
-)  # fmt: skip
+    [
+        [0, 0, 0, 0, 0, 1],
+        [1, 0, 0, 0, 0, 1],
+        [0, 1, 0, 0, 1, 0],
+        [0, 0, 1, 0, 0, 0],
+        [0, 0, 1, 1, 0, 0],
+        [0, 1, 0, 0, 1, 0],
+    ],
+    dtype=float,
+)
 A = np.array([[0, 1, 0, 0], [-2, -1, 2, 0], [0, 0, 0, 2], [1.95, 0, -1.95, 0]], dtype=float)
 B = np.array([[0.0], [1.0], [0.0], [0.0]])
 P = np.array(
-    [[109.9174, -118.0489, 75.1311, -64.9442], [-118.0489, 514.5727, 40.7710, 37.4653],
-     [75.1311, 40.7710, 113.9943, -37.1640], [-64.9442, 37.4653, -37.1640, 66.8825]],
-)  # fmt: skip
+    [
+        [109.9174, -118.0489, 75.1311, -64.9442],
+        [-118.0489, 514.5727, 40.7710, 37.4653],
+        [75.1311, 40.7710, 113.9943, -37.1640],
+        [-64.9442, 37.4653, -37.1640, 66.8825],
+    ],
+)
 TAU, MU, L = 1125.7, 95.4558, 0.333
 SIX = Topology(ADJ)
 
@@ -94,8 +105,9 @@ def test_seyboth_closed_form_equals_generic():
     """Item 3: (2.65) on a 4-path with c0 = 0.1 gives 1.1657, as the generic r2."""
     path = Topology.from_edges([[1, 2], [2, 3], [3, 4]], directed=False)
     lam2 = 2 - math.sqrt(2)
-    generic = ultimate_bounds(path, np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1)), lam2,
-                              1.0, 0.0, 1.0, 0.1)["r2"]  # fmt: skip
+    generic = ultimate_bounds(
+        path, np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1)), lam2, 1.0, 0.0, 1.0, 0.1
+    )["r2"]
     assert seyboth_r2(path, 0.1) == pytest.approx(1.1657, abs=1e-4)
     assert seyboth_r2(path, 0.1) == pytest.approx(generic, abs=1e-9)
 
@@ -105,8 +117,9 @@ def test_hung_closed_form_equals_generic():
     ring = Topology.from_edges([[1, 2], [2, 3], [3, 4], [4, 1]], directed=True)
     lam2 = algebraic_connectivity(ring)
     c = 1.0 / lam2
-    generic = ultimate_bounds(ring, np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1)), 1.0,
-                              1.0, 0.5, c, 0.1)["r2"]  # fmt: skip
+    generic = ultimate_bounds(
+        ring, np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1)), 1.0, 1.0, 0.5, c, 0.1
+    )["r2"]
     assert hung_r2(ring, c, 0.5, 0.1) == pytest.approx(0.8, abs=1e-9)
     assert hung_r2(ring, c, 0.5, 0.1) == pytest.approx(generic, abs=1e-9)
 
@@ -167,9 +180,13 @@ def test_sine_term_and_expression_language_agree():
 
 @pytest.mark.parametrize(
     ("text", "match"),
-    [("__import__('os')", "unknown function"), ("x9", "unknown name 'x9'; expected one of x1"),
-     ("x1 +", "expected an arithmetic expression"), ("x1.real", "unsupported construct")],
-)  # fmt: skip
+    [
+        ("__import__('os')", "unknown function"),
+        ("x9", "unknown name 'x9'; expected one of x1"),
+        ("x1 +", "expected an arithmetic expression"),
+        ("x1.real", "unsupported construct"),
+    ],
+)
 def test_expression_language_is_safe(text, match):
     with pytest.raises(ValueError, match=match):
         compile_expression(text, ["x1", "x2", "x3", "x4"])
@@ -191,8 +208,9 @@ def test_nominal_flow_compensates_a_constant_drift():
     """Delay compensation (§4.7) on x' = v_d: Phi(t1; t0, x0) = x0 + v_d (t1 - t0)."""
     from etcsim.consensus.model import ConstantDrift
 
-    model = AgentModel.from_spec(np.zeros((1, 1)), np.ones((1, 1)),
-                                 ConstantDrift(value=(1.5,)), 0.0)  # fmt: skip
+    model = AgentModel.from_spec(
+        np.zeros((1, 1)), np.ones((1, 1)), ConstantDrift(value=(1.5,)), 0.0
+    )
     assert model.flow(np.array([2.0]), 1.0, 1.2)[0] == pytest.approx(2.3, abs=1e-12)
 
 
