@@ -1,4 +1,4 @@
-"""Command-line interface: ``etcsim run | validate | design | list``.
+"""Command-line interface: ``etcsim run | validate | design | sweep | plot | list``.
 
 Deliberate errors (`EtcsimError`) print one line and exit with status 2 for bad input
 (`ScenarioError`) and 1 otherwise; anything else is a bug and keeps its traceback.
@@ -7,6 +7,7 @@ Deliberate errors (`EtcsimError`) print one line and exit with status 2 for bad 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -62,6 +63,37 @@ def _parser() -> argparse.ArgumentParser:
     des = sub.add_parser("design", help="print the gain design and bounds of a scenario")
     des.add_argument("scenario")
     des.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
+    sw = sub.add_parser("sweep", help="run a grid of overrides x seeds, then chart and tabulate")
+    sw.add_argument("scenario")
+    sw.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="vary KEY over values or a range, e.g. logspace(-4,-1,7)",
+    )
+    sw.add_argument(
+        "--zip",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="vary several keys together (same number of values)",
+    )
+    sw.add_argument("--seeds", type=int, help="seeds per point (default: the sweep block's, or 1)")
+    sw.add_argument("--seed", type=int, help="root seed of the sweep (default: the scenario's)")
+    sw.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes")
+    sw.add_argument(
+        "--dask",
+        metavar="ADDRESS|local",
+        help="run on a Dask scheduler, or on a LocalCluster with 'local'",
+    )
+    sw.add_argument("--out", type=Path, help="sweep folder (default runs/<scenario name>-sweep)")
+    sw.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
+    pl = sub.add_parser("plot", help="redraw the figures of a sweep folder")
+    pl.add_argument("folder", type=Path)
+    pl.add_argument("--x", help="column for the x axis (default: the model's error metric)")
+    pl.add_argument("--y", help="column for the y axis (default: broadcasts)")
+    pl.add_argument("--by", help="one curve per value of this column")
     sub.add_parser("list", help="list the shipped scenarios")
     return parser
 
@@ -128,6 +160,57 @@ def _cmd_design(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from etcsim.models import MODELS
+    from etcsim.scenario import apply_overrides, load_raw, parse_scenario
+    from etcsim.sweep.grid import from_arguments, parse_values, plan_points
+    from etcsim.sweep.runner import run_sweep
+
+    path = _resolve(args.scenario)
+    file = str(path)
+    base = apply_overrides(load_raw(path), args.overrides)
+    scenario = parse_scenario(base, file)
+    block = scenario.sweep
+    axes = {}
+    for option in ("grid", "zip"):
+        given = getattr(block, option, None) or {}
+        axes[option] = {k: parse_values(v, (file, f"sweep.{option}.{k}")) for k, v in given.items()}
+        axes[option].update(from_arguments(getattr(args, option), file, option))
+    if not axes["grid"] and not axes["zip"]:
+        raise ScenarioError(file, "sweep", "expected --grid, --zip or a sweep: block, found none")
+    if args.seeds is not None and args.seeds < 1:
+        raise ScenarioError("<command line>", "--seeds", f"expected >= 1, found {args.seeds}")
+    seeds = args.seeds or (block.seeds if block else 1)
+    root = args.seed if args.seed is not None else scenario.seed
+    points = plan_points(base, file, axes["grid"], axes["zip"], seeds, root)
+    out = args.out or Path("runs") / f"{scenario.name}-sweep"
+    meta = {
+        "scenario": scenario.name,
+        "model": scenario.model,
+        "source": file,
+        "keys": [*axes["grid"], *axes["zip"]],
+        "seeds": seeds,
+        "root_seed": root,
+        "error_metric": MODELS[scenario.model].error_metric,
+    }
+    result = run_sweep(points, out, meta, workers=args.workers, dask=args.dask)
+    print(
+        f"{scenario.name}: {len(points)} points ({result.ran} run now, {result.skipped} "
+        f"already done) -> {out / 'summary.parquet'}"
+    )
+    return 0
+
+
+def _cmd_plot(args) -> int:
+    from etcsim.sweep.figures import draw_sweep
+
+    if not (args.folder / "summary.parquet").is_file():
+        raise ScenarioError(str(args.folder), "", "expected a sweep folder with summary.parquet")
+    for path in draw_sweep(args.folder, args.x, args.y, args.by):
+        print(path)
+    return 0
+
+
 def _cmd_list(args) -> int:
     from etcsim.scenario import load_raw
 
@@ -144,6 +227,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "run": _cmd_run,
         "validate": _cmd_validate,
         "design": _cmd_design,
+        "sweep": _cmd_sweep,
+        "plot": _cmd_plot,
         "list": _cmd_list,
     }
     command = commands[args.command]

@@ -9,6 +9,7 @@ A mechanism is a module-level object with:
 * ``metrics(scenario, topology, events, signals, reports) -> dict``: the summary's ``metrics``,
   where ``reports`` maps agent ids to what each behaviour's ``report()`` returned;
 * ``figures(scenario, topology, events, signals, folder) -> list[Path]``;
+* ``error_metric``: the metric on the error axis of sweep charts;
 * optionally ``design_report(scenario) -> dict`` for ``etcsim design``.
 
 The engine never imports a mechanism; only the runner looks them up here.

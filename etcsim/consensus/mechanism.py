@@ -214,6 +214,7 @@ class _Consensus:
     """The ``consensus`` mechanism (see `etcsim.models`)."""
 
     Params = ConsensusParams
+    error_metric = "xi_norm_max_tail"  # the default error axis of sweep charts
 
     def check(self, scenario) -> list[tuple[str, str]]:
         """Graph strongly connected with N agents; ETC floor c_l > 0; a feasible design."""

@@ -65,6 +65,7 @@ class _Rendezvous:
     """The ``rendezvous`` mechanism (see `etcsim.models`)."""
 
     Params = RendezvousParams
+    error_metric = "disagreement_final"  # the default error axis of sweep charts
 
     def check(self, scenario) -> list[tuple[str, str]]:
         """The graph is strongly connected and matches the number of agents."""

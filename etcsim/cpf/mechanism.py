@@ -149,6 +149,7 @@ class _Cpf:
 
     Params = CpfParams
     section = "cpf"
+    error_metric = "final_gamma_spread"  # the default error axis of sweep charts
 
     def __init__(self, full: bool) -> None:
         self.full = full

@@ -13,7 +13,7 @@ from etcsim.engine.channel import ChannelSpec
 from etcsim.engine.settings import MonitoringSpec, SolverSpec
 from etcsim.engine.topology import GraphSpec, TopologyEvent
 
-__all__ = ["OutputSpec", "Scenario"]
+__all__ = ["OutputSpec", "Scenario", "SweepSpec"]
 
 
 @config
@@ -21,6 +21,18 @@ class OutputSpec:
     """What a run records."""
 
     dt: float = param(0.01, doc="step of the output grid of signals.parquet, in s", gt=0.0)
+
+
+@config
+class SweepSpec:
+    """Section ``sweep:``: what ``etcsim sweep`` varies unless the command line says otherwise.
+
+    Values are lists or range strings such as ``logspace(-4, -1, 7)``.
+    """
+
+    grid: dict | None = param(None, doc="KEY: values; the cartesian product of all keys")
+    zip: dict | None = param(None, doc="KEY: values; varied together, all the same length")
+    seeds: int = param(1, doc="seeds per point, spawned from the scenario's seed", ge=1)
 
 
 @config
@@ -40,6 +52,7 @@ class Scenario:
     topology_events: tuple[TopologyEvent, ...] = param(
         (), doc="scheduled topology changes [{t, graph}, ...]"
     )
+    sweep: SweepSpec | None = param(None, doc="default sweep of etcsim sweep")
     params: Any = dataclasses.field(
         default=None, metadata={"doc": "the model's own section", "internal": True}
     )
