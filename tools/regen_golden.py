@@ -8,6 +8,7 @@ import json
 import sys
 from pathlib import Path
 
+from etcsim.analysis.metrics import broadcast_times
 from etcsim.runner import simulate
 from etcsim.scenario import load_scenario
 
@@ -17,11 +18,8 @@ FIRST = 10
 
 def main(name: str) -> None:
     run = simulate(load_scenario(ROOT / "scenarios" / f"{name}.yaml"))
-    d = run.events.to_pydict()
-    first: dict[str, list[float]] = {str(i + 1): [] for i in range(run.topology.n)}
-    for t, kind, agent in zip(d["t"], d["kind"], d["agent"], strict=True):
-        if kind == "broadcast" and len(first[str(agent)]) < FIRST:
-            first[str(agent)].append(t)
+    times = broadcast_times(run.events, run.topology.n)
+    first = {str(i + 1): t[:FIRST].tolist() for i, t in enumerate(times)}
     out = ROOT / "tests" / "golden" / f"{name}_first_events.json"
     payload = {"scenario": name, "first_events": first}
     out.write_text(json.dumps(payload, indent=1) + "\n")

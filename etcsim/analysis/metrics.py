@@ -9,6 +9,7 @@ import pyarrow.compute as pc
 from etcsim.engine.topology import Topology
 
 __all__ = [
+    "broadcast_times",
     "disagreement",
     "event_summary",
     "inter_event_times",
@@ -56,12 +57,17 @@ def xi_norm(x: np.ndarray, topology: Topology) -> np.ndarray:
     return np.linalg.norm((x - centre[:, None, :]).reshape(len(x), -1), axis=1)
 
 
+def broadcast_times(events: pa.Table, n_agents: int) -> list[np.ndarray]:
+    """Sorted broadcast instants of each agent, index 0 for agent 1."""
+    sent = events.filter(pc.equal(events.column("kind"), "broadcast"))
+    t = sent.column("t").to_numpy()
+    agent = sent.column("agent").to_numpy()
+    return [np.sort(t[agent == i]) for i in range(1, n_agents + 1)]
+
+
 def inter_event_times(events: pa.Table, agent: int) -> np.ndarray:
     """Gaps between consecutive broadcasts of `agent` (1-based); [t0, t_1] is not counted."""
-    mask = pc.and_(
-        pc.equal(events.column("kind"), "broadcast"), pc.equal(events.column("agent"), agent)
-    )
-    return np.diff(np.sort(events.filter(mask).column("t").to_numpy()))
+    return np.diff(broadcast_times(events, agent)[agent - 1])
 
 
 def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:

@@ -18,7 +18,16 @@ from etcsim.consensus.model import AgentModel, Nonlinearity, SineTerm, ZeroTerm
 from etcsim.engine.topology import Topology
 from etcsim.triggers import ExpDecayThreshold, Threshold
 
-__all__ = ["CONSENSUS", "ConsensusParams", "GainResult", "MatlabRand", "resolve_gains"]
+__all__ = [
+    "CONSENSUS",
+    "ConsensusParams",
+    "GainResult",
+    "MatlabRand",
+    "build_behaviours",
+    "check_graphs",
+    "common_metrics",
+    "resolve_gains",
+]
 
 
 @config
@@ -157,6 +166,23 @@ def resolve_gains(params: ConsensusParams, topology: Topology) -> GainResult:
     return _resolve(params, tuple(map(tuple, topology.adjacency)))
 
 
+def check_graphs(scenario, n_agents: int, source: str) -> list[tuple[str, str]]:
+    """Every graph of the scenario (initial and scheduled) has `n_agents` nodes and is strongly
+    connected (assumption A2); `source` names where the agent count comes from."""
+    graphs = [("graph", scenario.graph)] + [
+        (f"topology_events.{k}.graph", ev.graph) for k, ev in enumerate(scenario.topology_events)
+    ]
+    for key, spec in graphs:
+        topo = Topology.from_spec(spec)
+        if topo.n != n_agents:
+            return [(key, f"expected {n_agents} agents ({source}), found {topo.n}")]
+        if not topo.is_strongly_connected():
+            return [
+                (key, "expected a strongly connected graph (assumption A2), found one that is not")
+            ]
+    return []
+
+
 def build_behaviours(initial, model, gain, law, topology, topologies, **options):
     """One ConsensusAgent per node, or one ConsensusNetwork under continuous communication."""
     if law == "continuous":
@@ -220,23 +246,9 @@ class _Consensus:
         """Graph strongly connected with N agents; ETC floor c_l > 0; a feasible design."""
         p = scenario.params
         n_agents = len(p.initial_state) if p.initial_state else len(p.initial_random.scales)
-        for key, spec in [("graph", scenario.graph)] + [
-            (f"topology_events.{k}.graph", ev.graph)
-            for k, ev in enumerate(scenario.topology_events)
-        ]:
-            topo = Topology.from_spec(spec)
-            if topo.n != n_agents:
-                return [
-                    (key, f"expected {n_agents} agents (consensus initial states), found {topo.n}")
-                ]
-            if not topo.is_strongly_connected():
-                return [
-                    (
-                        key,
-                        "expected a strongly connected graph (assumption A2), "
-                        "found one that is not",
-                    )
-                ]
+        errors = check_graphs(scenario, n_agents, "consensus initial states")
+        if errors:
+            return errors
         try:
             resolve_gains(p, Topology.from_spec(scenario.graph))
         except InfeasibleDesign as exc:

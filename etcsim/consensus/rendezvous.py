@@ -21,9 +21,8 @@ import numpy as np
 from etcsim.analysis.figures import plot_raster, plot_series, plot_trajectories
 from etcsim.analysis.metrics import disagreement, signal_matrix, xi_norm
 from etcsim.config import config, param
-from etcsim.consensus.mechanism import build_behaviours, common_metrics
+from etcsim.consensus.mechanism import build_behaviours, check_graphs, common_metrics
 from etcsim.consensus.model import AgentModel, ZeroTerm
-from etcsim.engine.topology import Topology
 from etcsim.triggers import ConstantThreshold, Threshold
 
 __all__ = ["RENDEZVOUS", "RendezvousParams"]
@@ -70,25 +69,7 @@ class _Rendezvous:
     def check(self, scenario) -> list[tuple[str, str]]:
         """The graph is strongly connected and matches the number of agents."""
         n = len(scenario.params.initial_positions)
-        graphs = [("graph", scenario.graph)] + [
-            (f"topology_events.{k}.graph", ev.graph)
-            for k, ev in enumerate(scenario.topology_events)
-        ]
-        for key, spec in graphs:
-            topo = Topology.from_spec(spec)
-            if topo.n != n:
-                return [
-                    (key, f"expected {n} agents (rendezvous.initial_positions), found {topo.n}")
-                ]
-            if not topo.is_strongly_connected():
-                return [
-                    (
-                        key,
-                        "expected a strongly connected graph (rendezvous needs it), "
-                        "found a disconnected one",
-                    )
-                ]
-        return []
+        return check_graphs(scenario, n, "rendezvous.initial_positions")
 
     def behaviours(self, scenario, topology, topologies, seeds):
         """Consensus agents with c K = -k I and the ZOH estimator."""

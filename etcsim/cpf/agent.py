@@ -114,6 +114,20 @@ class VehicleCore:
         return {"ticks": self.ticks}
 
 
+class _HeldInputs:
+    """Segments under held (ZOH) inputs: exact LTI dynamics rebuilt at every tick."""
+
+    _lti: LtiDynamics
+
+    def lti(self) -> LtiDynamics:
+        """Exact segments under the held inputs."""
+        return self._lti
+
+    def derivative(self, t, z):
+        """dz/dt of the current segment."""
+        return self._lti.matrix @ z + self._lti.offset
+
+
 class _Etc:
     """Replica, estimates, trigger and messages shared by both ETC behaviours.
 
@@ -201,7 +215,7 @@ class _Etc:
         return self.comm.mode == "periodic" and abs(t / p - round(t / p)) < 1e-6
 
 
-class CpfVehicle(_Etc):
+class CpfVehicle(_HeldInputs, _Etc):
     """A vehicle of the full loop: `VehicleCore` plus ETC (see the module docstring)."""
 
     def __init__(
@@ -249,14 +263,6 @@ class CpfVehicle(_Etc):
         self._estimator_offsets(b)
         self._lti = LtiDynamics(M, b)
 
-    def lti(self) -> LtiDynamics:
-        """Exact segments under the held inputs."""
-        return self._lti
-
-    def derivative(self, t, z):
-        """dz/dt of the current segment."""
-        return self._lti.matrix @ z + self._lti.offset
-
     def next_tick(self, after: float) -> float:
         """MPC ticks every delta, and periodic broadcasts."""
         return min(next_multiple(after, self.tick_period), self._comm_tick(after))
@@ -286,7 +292,7 @@ class CpfVehicle(_Etc):
         return self.core.report()
 
 
-class CpfNetwork:
+class CpfNetwork(_HeldInputs):
     """Continuous (oracle) communication for the full loop: every core reads the true gammas."""
 
     triggers = ()
@@ -319,14 +325,6 @@ class CpfNetwork:
             M[i * k : (i + 1) * k, i * k : (i + 1) * k], b[i * k : (i + 1) * k] = m, bc
         self._lti = LtiDynamics(M, b)
         return z
-
-    def lti(self) -> LtiDynamics:
-        """Exact segments under the held inputs."""
-        return self._lti
-
-    def derivative(self, t, z):
-        """dz/dt of the current segment."""
-        return self._lti.matrix @ z + self._lti.offset
 
     def next_tick(self, after):
         """MPC ticks."""

@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 
 from etcsim.analysis.figures import plot_raster
-from etcsim.analysis.metrics import scalar_matrix
+from etcsim.analysis.metrics import broadcast_times, scalar_matrix
 from etcsim.config import config, param
 from etcsim.cpf import figures
 from etcsim.cpf.agent import (
@@ -299,14 +299,9 @@ class _Cpf:
 def _iet_ratio(events, topology, p, full: bool) -> float | None:
     """min over every inter-event interval (the first from t = 0) of IET / tau*(t_k), §3.6."""
     b = p.mpc.v_gamma_max + p.v_d if full else p.coordination.k_c
-    d = events.to_pydict()
     ratios = []
-    for i in range(1, topology.n + 1):
-        times = [
-            t
-            for t, k, a in zip(d["t"], d["kind"], d["agent"], strict=True)
-            if k == "broadcast" and a == i
-        ]
+    for sent in broadcast_times(events, topology.n):
+        times = sent.tolist()
         if not times:
             continue
         starts = [0.0, *times[:-1]] if p.estimator_init == "exact" else times[:-1]

@@ -98,7 +98,7 @@ BASE = "name: bad\nmodel: rendezvous\nhorizon: 1.0\n"
         ),
         (
             BASE + "graph: {edges: [[1,2],[3,4]]}\n",
-            "bad.yaml: graph: expected a strongly connected graph (rendezvous needs it)",
+            "bad.yaml: graph: expected a strongly connected graph (assumption A2)",
         ),
     ],
     ids=["missing-file", "bad-yaml", "unknown-key", "wrong-type", "negative-delay", "disconnected"],

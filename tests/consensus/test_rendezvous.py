@@ -4,26 +4,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from etcsim.analysis.metrics import signal_matrix, xi_norm
+from etcsim.analysis.metrics import broadcast_times, signal_matrix, xi_norm
 from etcsim.consensus.agent import ConsensusAgent
 from etcsim.runner import simulate
 from tests.conftest import scenario
 
 EPS = 0.5
-
-
-def _broadcasts(events, n):
-    d = events.to_pydict()
-    return [
-        np.array(
-            [
-                t
-                for t, k, a in zip(d["t"], d["kind"], d["agent"], strict=True)
-                if k == "broadcast" and a == i
-            ]
-        )
-        for i in range(1, n + 1)
-    ]
 
 
 def centralised_reference(x0, adjacency, eps, t_end):
@@ -79,7 +65,7 @@ def test_matches_centralised_reference(name, etc_run, square_run):
     run = etc_run if name == "rendezvous" else square_run
     x0 = np.array(run.scenario.params.initial_positions)
     ref = centralised_reference(x0, run.topology.adjacency, EPS, run.scenario.horizon)
-    got = _broadcasts(run.events, 4)
+    got = broadcast_times(run.events, 4)
     for i in range(4):
         assert got[i].size == ref[i].size, f"agent {i + 1}"
         np.testing.assert_allclose(got[i], ref[i], atol=1e-6, rtol=0)
@@ -119,7 +105,7 @@ def test_event_counts_and_minimum_iets(etc_run):
 
 def test_square_case_every_agent_triggers_simultaneously(square_run):
     """Item 9: agents 2 and 3 fire at the same instants and neither is lost."""
-    got = _broadcasts(square_run.events, 4)
+    got = broadcast_times(square_run.events, 4)
     assert [g.size for g in got] == [16, 14, 14, 16]
     np.testing.assert_array_equal(got[1], got[2])
     d = square_run.events.to_pydict()
@@ -165,7 +151,7 @@ def test_sampled_monitoring_fires_only_on_the_sampling_grid():
             "monitoring.zoh_control=true",
         )
     )
-    t = np.concatenate(_broadcasts(run.events, 4))
+    t = np.concatenate(broadcast_times(run.events, 4))
     np.testing.assert_allclose(t / 0.01, np.round(t / 0.01), atol=1e-6)
     e = run.signals.column("e_norm").to_numpy()
     u = np.abs(run.signals.column("u_1").to_numpy()) + np.abs(run.signals.column("u_2").to_numpy())
@@ -219,10 +205,10 @@ def test_general_ode_path_matches_exact_lti_path(monkeypatch):
     The late events (8.2 s) cross with a small slope, which amplifies the interpolant's error;
     tighter tolerances than the default keep it below 1e-7 s.
     """
-    exact = _broadcasts(simulate(scenario("rendezvous")).events, 4)
+    exact = broadcast_times(simulate(scenario("rendezvous")).events, 4)
     monkeypatch.setattr(ConsensusAgent, "lti", lambda self: None)
     tight = ("solver.rtol=1e-12", "solver.atol=1e-14")
-    general = _broadcasts(simulate(scenario("rendezvous", *tight)).events, 4)
+    general = broadcast_times(simulate(scenario("rendezvous", *tight)).events, 4)
     for e, g in zip(exact, general, strict=True):
         assert e.size == g.size
         np.testing.assert_allclose(g, e, atol=1e-7, rtol=0)

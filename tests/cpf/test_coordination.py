@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from etcsim.analysis.metrics import scalar_matrix
+from etcsim.analysis.metrics import broadcast_times, scalar_matrix
 from etcsim.cpf.coordination import min_inter_event_time, quiescent_spread_factor
 from etcsim.runner import simulate
 from tests.conftest import scenario
@@ -18,12 +18,7 @@ EPS, K_C, DELAY = 0.005, 0.008, 2.0
 
 
 def broadcasts(run):
-    d = run.events.to_pydict()
-    out = [[] for _ in range(run.topology.n)]
-    for t, kind, agent in zip(d["t"], d["kind"], d["agent"], strict=True):
-        if kind == "broadcast":
-            out[agent - 1].append(t)
-    return [np.array(ts) for ts in out]
+    return broadcast_times(run.events, run.topology.n)
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ missions under the ``slow`` marker, and the MPC's own guarantees (C10, C12, fall
 import numpy as np
 import pytest
 
-from etcsim.analysis.metrics import scalar_matrix
+from etcsim.analysis.metrics import broadcast_times, scalar_matrix
 from etcsim.cpf.model import lyapunov_law, lyapunov_rate, lyapunov_rate_under_law, path_error
 from etcsim.cpf.mpc import MpcSpec, PathFollowerMpc
 from etcsim.cpf.paths import LinePaths, build_paths
@@ -15,12 +15,7 @@ EPS = 0.005
 
 
 def broadcasts(run):
-    d = run.events.to_pydict()
-    out = [[] for _ in range(run.topology.n)]
-    for t, kind, agent in zip(d["t"], d["kind"], d["agent"], strict=True):
-        if kind == "broadcast":
-            out[agent - 1].append(t)
-    return [np.array(ts) for ts in out]
+    return broadcast_times(run.events, run.topology.n)
 
 
 @pytest.fixture(scope="module")

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from etcsim.analysis.metrics import broadcast_times
 from etcsim.runner import simulate
 from etcsim.scenario import load_scenario
 
@@ -30,15 +31,6 @@ RUNS = {
         "monitoring.zoh_control=true",
     ],
 }
-
-
-def broadcasts(run) -> list[np.ndarray]:
-    d = run.events.to_pydict()
-    out = [[] for _ in range(run.topology.n)]
-    for t, kind, agent in zip(d["t"], d["kind"], d["agent"], strict=True):
-        if kind == "broadcast":
-            out[agent - 1].append(t)
-    return [np.array(ts) for ts in out]
 
 
 def main() -> None:
@@ -58,12 +50,12 @@ def main() -> None:
         run = simulate(scenario)
         results[label] = (time.perf_counter() - start, run)
     ref_wall, ref = results["reference (exact, rtol 1e-12)"]
-    ref_times = broadcasts(ref)
+    ref_times = broadcast_times(ref.events, ref.topology.n)
     base = results["etcsim exact (M1, rtol 1e-9)"][0]
     head = "".join(f" {'max|dt| K=' + str(k):>13s} {'mean':>9s}" for k in args.first)
     print(f"{'run':32s} {'wall s':>8s} {'x exact':>8s} {'events':>7s}{head}")
     for label, (wall, run) in results.items():
-        times = broadcasts(run)
+        times = broadcast_times(run.events, run.topology.n)
         cells = ""
         for k in args.first:
             nearest = [
