@@ -54,8 +54,11 @@ class ConsensusAgent:
         Exact (M1) or sampled (M2) trigger monitoring, optionally with ZOH control.
     delay_compensation : bool
         Propagate received states over the delay with the nominal model.
+    record_estimates : bool
+        Report the neighbour estimates as ``est<j>`` signals.
     ubar_step : float
-        Step, in s, at which sup ||B u|| is sampled on every segment for the §6.5 bound.
+        Step, in s, at which sup ||B u|| is sampled on every segment for the §6.5 bound;
+        0 turns that diagnostic off.
     """
 
     def __init__(
@@ -73,6 +76,7 @@ class ConsensusAgent:
         monitoring=None,
         delay_compensation=False,
         ubar_step=2e-4,
+        record_estimates=True,
     ) -> None:
         self.agent = agent
         self.model = model
@@ -82,6 +86,7 @@ class ConsensusAgent:
         self.period = period
         self.delay_compensation = delay_compensation
         self.ubar_step = ubar_step
+        self.record_estimates = record_estimates
         self.senders = [int(j) for j in senders]
         monitoring = monitoring or MonitoringSpec()
         n, m = model.n, model.m
@@ -127,13 +132,22 @@ class ConsensusAgent:
     # --- dynamics -----------------------------------------------------------------------------
 
     def set_weights(self, weights) -> None:
-        """New in-weights; rebuilds the LTI segment dynamics when f is affine."""
+        """New in-weights: rebuilds the law's matrix and, when f is affine, the LTI dynamics.
+
+        The law is linear in z: u_i = C z with C = c K [sum_j a_ij on own, -a_ij on xhat_ij].
+        """
         self.weights = np.asarray(weights, dtype=float)
         model, n = self.model, self.n
+        size = (2 + len(self.senders)) * n + (model.m if self.zoh else 0)
+        law = np.zeros((model.m, size))
+        own = slice(n, 2 * n) if self.law == "etc_b" else slice(0, n)
+        law[:, own] = self.weights.sum() * self.gain
+        for j, a in zip(self.senders, self.weights, strict=True):
+            law[:, self._slot[j]] -= a * self.gain
+        self._law = law
         self._lti = None
         if model.affine is None:
             return
-        size = (2 + len(self.senders)) * n + (model.m if self.zoh else 0)
         M = np.zeros((size, size))
         b = np.zeros(size)
         for sl in [slice(0, n), slice(n, 2 * n), *self._slot.values()]:
@@ -142,20 +156,12 @@ class ConsensusAgent:
         if self.zoh:
             M[:n, self._u] = model.B
         else:
-            BG = model.B @ self.gain
-            own = slice(0, n) if self.law != "etc_b" else slice(n, 2 * n)
-            M[:n, own] += self.weights.sum() * BG
-            for j, a in zip(self.senders, self.weights, strict=True):
-                M[:n, self._slot[j]] -= a * BG
+            M[:n] += model.B @ law
         self._lti = LtiDynamics(M, b)
 
     def control(self, z: np.ndarray) -> np.ndarray:
         """u_i of law (2.23) or (2.61) on the current estimates; z of shape (n_z,) or (n_z, k)."""
-        own = self.replica(z) if self.law == "etc_b" else self.state(z)
-        diff = sum(
-            a * (own - self.estimate(z, j)) for j, a in zip(self.senders, self.weights, strict=True)
-        )
-        return self.gain @ diff if np.ndim(diff) else np.zeros(self.model.m)
+        return self._law @ z
 
     def applied_control(self, z: np.ndarray) -> np.ndarray:
         """The input acting on x_i: the held sample under ZOH, else the law itself."""
@@ -193,7 +199,8 @@ class ConsensusAgent:
 
     def on_trigger(self, t: float, z: np.ndarray, name: str) -> Reset:
         """Trigger (2.29) fired: record the interval for §6.5, broadcast, reset the replica."""
-        self.intervals.append((self._t_last, t, self._ubar, float(self.threshold(t))))
+        if self.ubar_step > 0:
+            self.intervals.append((self._t_last, t, self._ubar, float(self.threshold(t))))
         self._t_last, self._ubar = t, 0.0
         return self._broadcast(z)
 
@@ -224,7 +231,7 @@ class ConsensusAgent:
 
     def observe(self, seg, t0: float, t1: float) -> None:
         """Track sup ||B u_i|| over the current inter-event interval (spec 02 §6.5)."""
-        if t1 <= t0:
+        if t1 <= t0 or self.ubar_step == 0:
             return
         times = np.linspace(t0, t1, max(2, math.ceil((t1 - t0) / self.ubar_step) + 1))
         bu = self.model.B @ self.applied_control(seg(times))
@@ -245,7 +252,7 @@ class ConsensusAgent:
         }
         if self.threshold is not None:
             columns["h"] = np.broadcast_to(self.threshold(t), np.shape(t))
-        for j in self.senders:
+        for j in self.senders if self.record_estimates else ():
             columns[f"est{j + 1}"] = self.estimate(z, j).T
         return {self.agent: columns}
 

@@ -75,7 +75,9 @@ class ConsensusParams:
         False, doc="propagate received states over the delay with the nominal model (§4.7)"
     )
     ubar_step: float = param(
-        2e-4, doc="step for sup ||B u|| of the a-posteriori inter-event bound, in s", gt=0.0
+        2e-4,
+        doc="step for sup ||B u|| of the a-posteriori inter-event bound, in s (0: off)",
+        ge=0.0,
     )
 
     def check(self) -> list[tuple[str, str]]:
@@ -220,11 +222,11 @@ def common_metrics(scenario, topology, signals, reports, model: AgentModel, etc:
     return out
 
 
-def receiver_error(signals, topology: Topology, n: int) -> float:
+def receiver_error(signals, topology: Topology, n: int) -> float | None:
     """max over links j -> i and the grid of ||xhat_j - xhat_ij|| (spec 02 §4.7)."""
     N = topology.n
     _, replica = signal_matrix(signals, "xhat", N)
-    worst = 0.0
+    worst = None  # stays None when the run did not record estimates (output.estimates)
     for j in range(N):
         name = f"est{j + 1}"
         if f"{name}_1" not in signals.column_names:
@@ -232,7 +234,7 @@ def receiver_error(signals, topology: Topology, n: int) -> float:
         _, est = signal_matrix(signals, name, N)
         gap = np.linalg.norm(est - replica[:, j : j + 1, :], axis=-1)
         if np.isfinite(gap).any():
-            worst = max(worst, float(np.nanmax(gap)))
+            worst = max(worst or 0.0, float(np.nanmax(gap)))
     return worst
 
 
@@ -275,6 +277,7 @@ class _Consensus:
             monitoring=scenario.monitoring,
             delay_compensation=p.delay_compensation,
             ubar_step=p.ubar_step,
+            record_estimates=scenario.output.estimates,
         )
 
     def design_report(self, scenario) -> dict:

@@ -46,6 +46,11 @@ class RendezvousParams:
     threshold: Threshold = param(
         default_factory=lambda: ConstantThreshold(value=0.5), doc="trigger threshold h(t)"
     )
+    ubar_step: float = param(
+        2e-4,
+        doc="step for sup ||u|| of the a-posteriori inter-event bound, in s (0: off)",
+        ge=0.0,
+    )
 
     def check(self) -> list[tuple[str, str]]:
         """Cross-field checks: every position has the same dimension."""
@@ -85,6 +90,8 @@ class _Rendezvous:
             threshold=p.threshold,
             period=p.period,
             monitoring=scenario.monitoring,
+            ubar_step=p.ubar_step,
+            record_estimates=scenario.output.estimates,
         )
 
     def metrics(self, scenario, topology, events, signals, reports) -> dict:

@@ -147,8 +147,10 @@ class _Etc:
         monitoring,
         init,
         compensation,
+        record_estimates,
     ) -> np.ndarray:
         self.agent, self.v_d = agent, v_d
+        self.record_estimates = record_estimates
         self.neighbours = [int(j) for j in neighbours]
         self.weights = np.asarray(weights, dtype=float)
         self.comm, self.threshold, self.compensation = comm, threshold, compensation
@@ -203,7 +205,7 @@ class _Etc:
         out = {"gamma_hat": z[self._hat], "gamma_err": np.abs(z[self._gamma] - z[self._hat])}
         if self.comm.mode == "etc":
             out["eta"] = np.broadcast_to(self.threshold(t), np.shape(t))
-        for j in self.neighbours:
+        for j in self.neighbours if self.record_estimates else ():
             out[f"est{j + 1}"] = z[self._slot[j]]
         return out
 
@@ -233,6 +235,7 @@ class CpfVehicle(_HeldInputs, _Etc):
         monitoring,
         init,
         compensation,
+        record_estimates=True,
     ) -> None:
         self.core, self.tick_period = core, tick
         self._gamma = _C["gamma"]
@@ -249,6 +252,7 @@ class CpfVehicle(_HeldInputs, _Etc):
             monitoring,
             init,
             compensation,
+            record_estimates,
         )
         z0 = np.concatenate([core.initial(*pose0, gamma0_all[core.index]), etc])
         z0[:n_core] = core.tick(0.0, z0[:n_core], self.estimates(z0), self.weights)
@@ -376,6 +380,7 @@ class CoordinationAgent(_Etc):
         monitoring,
         init,
         compensation,
+        record_estimates=True,
     ) -> None:
         self.k_c, self.mu = k_c, mu
         self._gamma = 0
@@ -391,6 +396,7 @@ class CoordinationAgent(_Etc):
             monitoring,
             init,
             compensation,
+            record_estimates,
         )
         self.z0 = np.concatenate([[gamma0_all[agent]], etc])
 

@@ -211,6 +211,7 @@ class _Cpf:
                         monitoring=scenario.monitoring,
                         init=p.estimator_init,
                         compensation=p.delay_compensation,
+                        record_estimates=scenario.output.estimates,
                     )
                 )
             return agents
@@ -254,6 +255,7 @@ class _Cpf:
                 monitoring=scenario.monitoring,
                 init=p.estimator_init,
                 compensation=p.delay_compensation,
+                record_estimates=scenario.output.estimates,
             )
             for i, core in enumerate(cores)
         ]
@@ -311,8 +313,8 @@ def _iet_ratio(events, topology, p, full: bool) -> float | None:
     return float(min(ratios)) if ratios else None
 
 
-def _receiver_error(signals, gamma, topology) -> float:
-    worst = 0.0
+def _receiver_error(signals, gamma, topology) -> float | None:
+    worst = None  # stays None when the run did not record estimates (output.estimates)
     for j in range(topology.n):
         name = f"est{j + 1}"
         if name not in signals.column_names:
@@ -320,7 +322,7 @@ def _receiver_error(signals, gamma, topology) -> float:
         _, est = scalar_matrix(signals, name, topology.n)
         gap = np.abs(est - gamma[:, j : j + 1])
         if np.isfinite(gap).any():
-            worst = max(worst, float(np.nanmax(gap)))
+            worst = max(worst or 0.0, float(np.nanmax(gap)))
     return worst
 
 

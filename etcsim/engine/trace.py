@@ -96,11 +96,14 @@ class Trace:
                             flat[f"{name}_{d + 1}"] = values[:, d]
                 chunks.append(flat)
         names = list(dict.fromkeys(name for flat in chunks for name in flat))
-        data = {
-            name: np.concatenate(
-                [flat.get(name, np.full(len(flat["t"]), np.nan)) for flat in chunks]
-            )
-            for name in names
-        }
+        total = sum(len(flat["t"]) for flat in chunks)
+        data = {name: np.full(total, np.nan) for name in names}
+        data["agent"] = np.zeros(total, dtype=np.int32)
+        offset = 0
+        for flat in chunks:
+            k = len(flat["t"])
+            for name, values in flat.items():
+                data[name][offset : offset + k] = values
+            offset += k
         order = np.lexsort((data["agent"], data["t"]))
         return pa.table({name: values[order] for name, values in data.items()})

@@ -21,6 +21,9 @@ class OutputSpec:
     """What a run records."""
 
     dt: float = param(0.01, doc="step of the output grid of signals.parquet, in s", gt=0.0)
+    estimates: bool = param(
+        True, doc="record every agent's estimates of its neighbours (est<j> columns)"
+    )
 
 
 @config

@@ -44,8 +44,13 @@ def run_etcsim(adj, x0, horizon):
         "model": "rendezvous",
         "horizon": horizon,
         "graph": {"adjacency": adj.tolist()},
-        "rendezvous": {"initial_positions": x0.tolist(), "threshold": {"value": EPS}},
-        "output": {"dt": horizon},
+        # The fixed-step loop computes no inter-event bound, so neither does etcsim here.
+        "rendezvous": {
+            "initial_positions": x0.tolist(),
+            "threshold": {"value": EPS},
+            "ubar_step": 0.0,
+        },
+        "output": {"dt": horizon, "estimates": False},
     }
     scenario = parse_scenario(data, "<bench>")
     start = time.perf_counter()
@@ -62,12 +67,14 @@ def run_etcsim(adj, x0, horizon):
 def run_fixed_step(adj, x0, horizon, dt=1e-3):
     """The MATLAB-style loop: exact ZOH step of length dt, trigger tested at every step.
 
-    Vectorised over agents with a sparse adjacency, so its cost per step is O(edges).
+    Vectorised over agents; the adjacency is dense up to 200 agents and sparse above, whichever
+    is faster, so the baseline is the best fixed-step loop at every size.
     """
     n = len(adj)
     deg = adj.sum(axis=1)[:, None]
     decay = np.exp(-deg * dt)
-    adj = scipy.sparse.csr_array(adj)
+    if n > 200:
+        adj = scipy.sparse.csr_array(adj)
     x, held = x0.copy(), x0.copy()
     times = [[] for _ in range(n)]
     start = time.perf_counter()
