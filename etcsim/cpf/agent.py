@@ -1,5 +1,7 @@
 """Behaviours of cooperative path following (spec 03 §5): vehicles with MPC, or the ideal
-coordination model, each with its ETC replica and neighbour estimates.
+coordination model, each with its ETC replica and neighbour estimates. The graph is fixed
+(assumption A1.2; the scenario check refuses topology events), so no behaviour here
+implements ``on_topology``.
 
 ``cpf`` vehicle, z = [core, gammahat_i, gammahat_ij (j in N_i)], core = [x, y, w_x, w_y, psi, gamma,
 u, r, v_gamma, v_c]. Between ticks the inputs are held (ZOH) and the unicycle is linear in
@@ -196,11 +198,6 @@ class _Etc:
         z[self._slot[msg.src]] = value
         return Reset(z)
 
-    def on_topology(self, t, z, adjacency) -> Reset:
-        """Chapter 3 assumes a fixed graph (A1.2); only the weights change."""
-        self.weights = adjacency[self.agent, self.neighbours]
-        return Reset(z)
-
     def _etc_columns(self, t, z) -> dict[str, np.ndarray]:
         out = {"gamma_hat": z[self._hat], "gamma_err": np.abs(z[self._gamma] - z[self._hat])}
         if self.comm.mode == "etc":
@@ -343,11 +340,6 @@ class CpfNetwork(_HeldInputs):
 
     on_message = on_trigger
 
-    def on_topology(self, t, z, adjacency) -> Reset:
-        """New weights."""
-        self.adjacency = adjacency
-        return Reset(z)
-
     def sample(self, t, z):
         """Per-vehicle core signals."""
         k = len(CORE)
@@ -464,11 +456,6 @@ class CoordinationNetwork:
         raise AssertionError("continuous communication has no triggers")
 
     on_tick = on_message = on_trigger
-
-    def on_topology(self, t, z, adjacency) -> Reset:
-        """New Laplacian."""
-        self.laplacian = np.diag(adjacency.sum(axis=1)) - adjacency
-        return Reset(z)
 
     def sample(self, t, z):
         """gamma and v_c per agent."""

@@ -164,6 +164,8 @@ class _Cpf:
             ]
         if len(p.lyapunov.k1) != n:
             return [("cpf.lyapunov.k1", f"expected {n} values, found {len(p.lyapunov.k1)}")]
+        if scenario.topology_events:
+            return [("topology_events", "expected none: Chapter 3 assumes a fixed graph (A1.2)")]
         topo = Topology.from_spec(scenario.graph)
         if topo.n != n:
             return [("graph", f"expected {n} vehicles (cpf.vehicles.initial), found {topo.n}")]

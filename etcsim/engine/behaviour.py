@@ -18,7 +18,8 @@ Rules a behaviour follows:
 4. ``next_tick(after)`` returns the first own tick strictly after ``after`` (``math.inf`` if
    none). Ticks are the behaviour's periodic actions (an MPC solve, a periodic broadcast).
 5. ``on_trigger``, ``on_tick``, ``on_message`` and ``on_topology`` are called at the exact
-   instant, with the state just before the reset, and return a `Reset`.
+   instant, with the state just before the reset, and return a `Reset`. ``on_topology`` is
+   needed only by mechanisms that accept scheduled topology changes.
 6. ``sample(t, Z)`` maps agent ids (0-based) to named signal columns on the output grid; an agent
    that is not a vehicle (a fusion centre, a whole-network reference) may report several ids.
 7. ``position(z)`` returns the agent's position for distance-dependent channels, or ``None``.

@@ -200,3 +200,14 @@ def test_violated_condition_only_warns_when_asked(caplog):
             ["cpf.coordination.k_c=0.02", "cpf.checks.on_violation=warn"],
         )
     assert "(3.24)" in caplog.text
+
+
+def test_cpf_refuses_topology_events():
+    proc = _etcsim(
+        "validate",
+        str(SCENARIOS / "cpf_delay_coordination.yaml"),
+        "--set",
+        "topology_events=[{t: 5.0, graph: {edges: [[1, 2], [2, 3], [3, 4], [4, 5], [5, 1]]}}]",
+    )
+    assert proc.returncode == 2
+    assert "topology_events: expected none: Chapter 3 assumes a fixed graph" in proc.stderr
