@@ -6,17 +6,17 @@ implements ``on_topology``.
 ``cpf`` vehicle, z = [core, gammahat_i, gammahat_ij (j in N_i)], core = [x, y, w_x, w_y, psi, gamma,
 u, r, v_gamma, v_c]. Between ticks the inputs are held (ZOH) and the unicycle is linear in
 w = u (cos psi, sin psi): x' = w_x, y' = w_y, w' = r S w, psi' = r, gamma' = v_gamma, and every
-estimate runs on the nominal model gammahat' = v_d (3.31), (3.32). So each segment is linear
-time invariant and propagated exactly. At every tick (Algorithm 3.1, steps 4-7) the vehicle
-computes v_c (3.26), its speed u = g (v_d + v_c) (3.39), the path error and the MPC input
-(v_gamma, r), the auxiliary law (3.45) standing in when IPOPT fails.
+estimate runs on the nominal model gammahat' = v_d(gammahat) (3.31), (3.32). With a constant
+v_d each segment is linear time invariant and propagated exactly. At every tick (Algorithm 3.1,
+steps 4-7) the vehicle computes v_c (3.26), its speed u = g (v_d + v_c) (3.39), the path error
+and the MPC input (v_gamma, r), the auxiliary law (3.45) standing in when IPOPT fails.
 
 ``coordination`` agent, z = [gamma, gammahat_i, gammahat_ij]: ideal path following (3.19),
 gamma' = v_d + v_c with v_c evaluated continuously (a nonlinear segment, solve_ivp).
 
 Trigger (3.33)-(3.34): |gamma_i - gammahat_i| - eta_i(t) >= 0 broadcasts gamma_i and resets the
 replica. A reception applies the delay-compensated reset (3.36):
-gammahat_ij = gamma_j(t_sent) + v_d (t_recv - t_sent).
+gammahat_ij = Phi(t_recv - t_sent; gamma_j(t_sent)), the nominal flow (gamma + v_d dt if constant).
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ class VehicleCore:
     gains : tuple of float
         (k1, k2, k3) of the auxiliary law.
     coordination : dict
-        ``v_d, k_c, mu`` of (3.26).
+        ``speed`` (the `DesiredSpeed`), ``k_c`` and ``mu`` of (3.26).
     """
 
     def __init__(self, index, path, mpc, limits, gains, coordination) -> None:
@@ -84,13 +84,15 @@ class VehicleCore:
         c = self.coord
         zc = zc.copy()
         gamma = zc[_C["gamma"]]
-        v_c = float(correction_speed(gamma, estimates, weights, c["v_d"], c["k_c"], c["mu"]))
+        speed = c["speed"]
+        v_c = float(correction_speed(gamma, estimates, weights, speed, c["k_c"], c["mu"]))
         _, _, g, kappa, _ = self.path.at(gamma)
-        u = g * (c["v_d"] + v_c)
+        u = g * (float(speed(gamma)) + v_c)
         ex, ey, epsi = self.error(zc)
         k1, k2, k3 = self.gains
         fallback = lyapunov_law(ex, ey, epsi, g, kappa, u, k1, k2, k3)
-        sol = self.mpc.solve(np.array([ex, ey, epsi, gamma]), v_c, np.asarray(estimates), fallback)
+        z_est = np.atleast_1d(speed.z(np.asarray(estimates, dtype=float)))
+        sol = self.mpc.solve(np.array([ex, ey, epsi, gamma]), v_c, z_est, fallback)
         psi = zc[_C["psi"]]
         zc[_C["u"]], zc[_C["r"]], zc[_C["v_gamma"]], zc[_C["v_c"]] = u, sol.r, sol.v_gamma, v_c
         zc[_C["wx"]], zc[_C["wy"]] = u * math.cos(psi), u * math.sin(psi)
@@ -117,17 +119,26 @@ class VehicleCore:
 
 
 class _HeldInputs:
-    """Segments under held (ZOH) inputs: exact LTI dynamics rebuilt at every tick."""
+    """Segments under held (ZOH) inputs: exact LTI dynamics rebuilt at every tick.
+
+    With a varying desired speed the estimators gammahat' = v_d(gammahat) at ``_nominal`` are
+    nonlinear: the segments then go to solve_ivp, with the linear part kept in ``_lti``.
+    """
 
     _lti: LtiDynamics
+    _nominal: list[int] = []
+    speed = None
 
-    def lti(self) -> LtiDynamics:
-        """Exact segments under the held inputs."""
-        return self._lti
+    def lti(self) -> LtiDynamics | None:
+        """Exact segments under the held inputs, when the desired speed is constant."""
+        return self._lti if not self._nominal else None
 
     def derivative(self, t, z):
         """dz/dt of the current segment."""
-        return self._lti.matrix @ z + self._lti.offset
+        dz = self._lti.matrix @ z + self._lti.offset
+        if self._nominal:
+            dz[self._nominal] += self.speed(z[self._nominal])
+        return dz
 
 
 class _Etc:
@@ -144,14 +155,14 @@ class _Etc:
         weights,
         gamma0_all,
         comm,
-        v_d,
+        speed,
         threshold,
         monitoring,
         init,
         compensation,
         record_estimates,
     ) -> np.ndarray:
-        self.agent, self.v_d = agent, v_d
+        self.agent, self.speed = agent, speed
         self.record_estimates = record_estimates
         self.neighbours = [int(j) for j in neighbours]
         self.weights = np.asarray(weights, dtype=float)
@@ -175,10 +186,13 @@ class _Etc:
         """gammahat_ij for every neighbour j, in `neighbours` order."""
         return z[[self._slot[j] for j in self.neighbours]] if self.neighbours else np.zeros(0)
 
+    def _estimator_slots(self) -> list[int]:
+        return [self._hat, *self._slot.values()]
+
     def _estimator_offsets(self, b: np.ndarray) -> None:
-        b[self._hat] = self.v_d
-        for slot in self._slot.values():
-            b[slot] = self.v_d
+        """Constant v_d: the estimators' rate is an offset of the LTI segment."""
+        if self.speed.constant is not None:
+            b[self._estimator_slots()] = self.speed.constant
 
     def _broadcast(self, z) -> Reset:
         z = z.copy()
@@ -194,7 +208,7 @@ class _Etc:
         z = z.copy()
         value = float(msg.payload[0])
         if self.compensation:
-            value += self.v_d * (t - msg.t_sent)
+            value = self.speed.flow(value, t - msg.t_sent)
         z[self._slot[msg.src]] = value
         return Reset(z)
 
@@ -227,7 +241,7 @@ class CpfVehicle(_HeldInputs, _Etc):
         *,
         comm,
         tick,
-        v_d,
+        speed,
         threshold,
         monitoring,
         init,
@@ -244,7 +258,7 @@ class CpfVehicle(_HeldInputs, _Etc):
             weights,
             gamma0_all,
             comm,
-            v_d,
+            speed,
             threshold,
             monitoring,
             init,
@@ -254,6 +268,7 @@ class CpfVehicle(_HeldInputs, _Etc):
         z0 = np.concatenate([core.initial(*pose0, gamma0_all[core.index]), etc])
         z0[:n_core] = core.tick(0.0, z0[:n_core], self.estimates(z0), self.weights)
         self.z0 = z0
+        self._nominal = [] if speed.constant is not None else self._estimator_slots()
         self._rebuild(z0)
 
     def _rebuild(self, z) -> None:
@@ -365,7 +380,7 @@ class CoordinationAgent(_Etc):
         weights,
         *,
         comm,
-        v_d,
+        speed,
         k_c,
         mu,
         threshold,
@@ -383,7 +398,7 @@ class CoordinationAgent(_Etc):
             weights,
             gamma0_all,
             comm,
-            v_d,
+            speed,
             threshold,
             monitoring,
             init,
@@ -394,17 +409,20 @@ class CoordinationAgent(_Etc):
 
     def v_c(self, z):
         """(3.26) on the current estimates."""
-        return correction_speed(z[0], self.estimates(z), self.weights, self.v_d, self.k_c, self.mu)
+        return correction_speed(
+            z[0], self.estimates(z), self.weights, self.speed, self.k_c, self.mu
+        )
 
     def lti(self):
         """The tanh makes segments nonlinear."""
         return None
 
     def derivative(self, t, z):
-        """gamma' = v_d + v_c; every estimate advances at v_d."""
+        """gamma' = v_d(gamma) + v_c; every estimate advances at v_d(gammahat)."""
         dz = np.zeros_like(z)
-        dz[0] = self.v_d + self.v_c(z)
-        self._estimator_offsets(dz)
+        dz[0] = self.speed(z[0]) + self.v_c(z)
+        slots = self._estimator_slots()
+        dz[slots] = self.speed(z[slots])
         return dz
 
     def next_tick(self, after):
@@ -427,18 +445,18 @@ class CoordinationAgent(_Etc):
 
 
 class CoordinationNetwork:
-    """Continuous communication (Theorem 3.1): gamma' = v_d - K tanh(mu L gamma / v_d)."""
+    """Continuous communication (Theorem 3.1): gamma' = v_d(gamma) - K tanh(mu L z(gamma))."""
 
     triggers = ()
 
-    def __init__(self, gamma0, adjacency, v_d, k_c, mu) -> None:
+    def __init__(self, gamma0, adjacency, speed, k_c, mu) -> None:
         self.agent, self.z0 = 0, np.array(gamma0, dtype=float)
-        self.v_d, self.k_c, self.mu = v_d, k_c, mu
+        self.speed, self.k_c, self.mu = speed, k_c, mu
         self.laplacian = np.diag(adjacency.sum(axis=1)) - adjacency
 
     def v_c(self, z):
         """(3.23) with true neighbour parameters."""
-        return -self.k_c * np.tanh(self.mu * (self.laplacian @ z) / self.v_d)
+        return -self.k_c * np.tanh(self.mu * (self.laplacian @ self.speed.z(z)))
 
     def lti(self):
         """Nonlinear."""
@@ -446,7 +464,7 @@ class CoordinationNetwork:
 
     def derivative(self, t, z):
         """The stacked closed loop."""
-        return self.v_d + self.v_c(z)
+        return self.speed(z) + self.v_c(z)
 
     def next_tick(self, after):
         """No ticks."""

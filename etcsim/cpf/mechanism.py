@@ -23,7 +23,12 @@ from etcsim.cpf.agent import (
     CpfVehicle,
     VehicleCore,
 )
-from etcsim.cpf.coordination import condition_margins, min_inter_event_time
+from etcsim.cpf.coordination import (
+    DesiredSpeed,
+    condition_margins,
+    min_inter_event_time,
+    tau_min,
+)
 from etcsim.cpf.mpc import MpcSpec, PathFollowerMpc
 from etcsim.cpf.paths import PathsSpec, build_paths, path_count
 from etcsim.engine.topology import Topology
@@ -95,6 +100,10 @@ class CpfParams:
 
     tick: float = param(0.2, doc="MPC sampling interval delta, in s", gt=0.0)
     v_d: float = param(0.02, doc="constant desired speed of the path parameters", gt=0.0)
+    v_d_expression: str | None = param(
+        None, doc="desired speed v_d(gamma) as an expression in gamma; replaces v_d"
+    )
+    v_d_lipschitz: float = param(0.0, doc="Lipschitz constant of v_d_expression", ge=0.0)
     vehicles: VehicleSpec = param(doc="vehicles")
     paths: PathsSpec = param(doc="one path per vehicle")
     coordination: CoordinationSpec = param(default_factory=CoordinationSpec, doc="(3.26)")
@@ -112,16 +121,28 @@ class CpfParams:
     checks: ChecksSpec = param(default_factory=ChecksSpec, doc="solvability checks")
 
 
+def _span(scenario) -> tuple[float, float]:
+    """The range of gamma a mission can reach: start values, then at most v_max for T."""
+    p = scenario.params
+    g0 = [v.gamma for v in p.vehicles.initial]
+    reach = (p.mpc.v_gamma_max + p.coordination.k_c) * scenario.horizon
+    return min(g0) - reach - 1.0, max(g0) + reach + 1.0
+
+
+def desired_speed(scenario) -> DesiredSpeed:
+    """The scenario's v_d(gamma)."""
+    p = scenario.params
+    return DesiredSpeed(p.v_d, p.v_d_expression, p.v_d_lipschitz, _span(scenario))
+
+
 def _margins(scenario) -> dict[str, float]:
     p = scenario.params
     paths = build_paths(p.paths)
-    g0 = [v.gamma for v in p.vehicles.initial]
-    reach = (p.v_d + p.mpc.v_gamma_max) * scenario.horizon
-    gammas = np.linspace(min(g0) - 1.0, max(g0) + reach + 1.0, 2001)
+    gammas = np.linspace(*_span(scenario), 2001)
     return condition_margins(
         paths,
         gammas,
-        v_d=p.v_d,
+        speed=desired_speed(scenario),
         k_c=p.coordination.k_c,
         u_min=p.vehicles.u_min,
         u_max=p.vehicles.u_max,
@@ -164,6 +185,19 @@ class _Cpf:
             ]
         if len(p.lyapunov.k1) != n:
             return [("cpf.lyapunov.k1", f"expected {n} values, found {len(p.lyapunov.k1)}")]
+        if p.v_d_expression is not None:
+            try:
+                speed = desired_speed(scenario)
+            except ValueError as exc:
+                return [("cpf.v_d_expression", str(exc))]
+            if speed.v_min <= 0:
+                return [
+                    (
+                        "cpf.v_d_expression",
+                        f"expected v_d(gamma) > 0 over the mission range "
+                        f"(C1.1), found min {speed.v_min:.3g}",
+                    )
+                ]
         if scenario.topology_events:
             return [("topology_events", "expected none: Chapter 3 assumes a fixed graph (A1.2)")]
         topo = Topology.from_spec(scenario.graph)
@@ -193,9 +227,10 @@ class _Cpf:
         p = scenario.params
         gamma0 = np.array([v.gamma for v in p.vehicles.initial])
         c = p.coordination
+        speed = desired_speed(scenario)
         if not self.full:
             if p.comm.mode == "continuous":
-                return [CoordinationNetwork(gamma0, topology.adjacency, p.v_d, c.k_c, c.tanh_gain)]
+                return [CoordinationNetwork(gamma0, topology.adjacency, speed, c.k_c, c.tanh_gain)]
             agents = []
             for i in range(topology.n):
                 nb = topology.in_neighbours(i)
@@ -206,7 +241,7 @@ class _Cpf:
                         nb,
                         topology.adjacency[i, nb],
                         comm=p.comm,
-                        v_d=p.v_d,
+                        speed=speed,
                         k_c=c.k_c,
                         mu=c.tanh_gain,
                         threshold=p.threshold,
@@ -227,7 +262,7 @@ class _Cpf:
                 p.mpc,
                 p.vehicles.r_max,
                 (p.lyapunov.k1[i], p.lyapunov.k2, p.lyapunov.k3),
-                p.v_d,
+                speed,
                 c.k_c,
                 c.tanh_gain,
                 topology.adjacency[i, nb],
@@ -237,7 +272,7 @@ class _Cpf:
                 "u_max": p.vehicles.u_max,
                 "r_max": p.vehicles.r_max,
             }
-            coord = {"v_d": p.v_d, "k_c": c.k_c, "mu": c.tanh_gain}
+            coord = {"speed": speed, "k_c": c.k_c, "mu": c.tanh_gain}
             gains = (p.lyapunov.k1[i], p.lyapunov.k2, p.lyapunov.k3)
             cores.append(VehicleCore(i, paths[i], mpc, limits, gains, coord))
         poses = [(v.x, v.y, v.psi) for v in p.vehicles.initial]
@@ -252,7 +287,7 @@ class _Cpf:
                 topology.adjacency[i, topology.in_neighbours(i)],
                 comm=p.comm,
                 tick=p.tick,
-                v_d=p.v_d,
+                speed=speed,
                 threshold=p.threshold,
                 monitoring=scenario.monitoring,
                 init=p.estimator_init,
@@ -267,7 +302,7 @@ class _Cpf:
         p = scenario.params
         t, gamma = scalar_matrix(signals, "gamma", topology.n)
         spread = gamma.max(axis=1) - gamma.min(axis=1)
-        z = gamma / p.v_d
+        z = desired_speed(scenario).z(gamma)
         xi = np.linalg.norm(z - z.mean(axis=1, keepdims=True), axis=1)
         out = {
             "final_gamma_spread": float(spread[-1]),
@@ -283,7 +318,9 @@ class _Cpf:
             err = signals.column("gamma_err").to_numpy()
             eta = signals.column("eta").to_numpy()
             out["gamma_error_excess_max"] = float(np.max(err - eta))
-            out["iet_bound_ratio_min"] = _iet_ratio(events, topology, p, self.full)
+            out["iet_bound_ratio_min"] = _iet_ratio(
+                events, topology, p, desired_speed(scenario), self.full
+            )
         kinds = events.column("kind").to_numpy(zero_copy_only=False)
         sent = events.column("t").to_numpy()[kinds == "broadcast"]
         out["last_broadcast_t"] = float(sent.max()) if sent.size else None
@@ -300,9 +337,14 @@ class _Cpf:
         return out
 
 
-def _iet_ratio(events, topology, p, full: bool) -> float | None:
-    """min over every inter-event interval (the first from t = 0) of IET / tau*(t_k), §3.6."""
-    b = p.mpc.v_gamma_max + p.v_d if full else p.coordination.k_c
+def _iet_ratio(events, topology, p, speed, full: bool) -> float | None:
+    """min over every inter-event interval (the first from t = 0) of IET / its §3.6 bound.
+
+    The bound is tau*(t_k), the root of b tau = eta(t_k + tau), for a constant v_d; the
+    Gronwall bound ln(1 + L eps / b) / L for a varying one. b = v_max + v_d,max in the full loop
+    and k_c for ideal path following.
+    """
+    b = p.mpc.v_gamma_max + speed.v_max if full else p.coordination.k_c
     ratios = []
     for sent in broadcast_times(events, topology.n):
         times = sent.tolist()
@@ -311,7 +353,11 @@ def _iet_ratio(events, topology, p, full: bool) -> float | None:
         starts = [0.0, *times[:-1]] if p.estimator_init == "exact" else times[:-1]
         ends = times if p.estimator_init == "exact" else times[1:]
         for t0, t1 in zip(starts, ends, strict=True):
-            ratios.append((t1 - t0) / min_inter_event_time(b, p.threshold, t0))
+            if speed.constant is not None:
+                bound = min_inter_event_time(b, p.threshold, t0)
+            else:
+                bound = tau_min(b, speed.lipschitz, p.threshold.lower)
+            ratios.append((t1 - t0) / bound)
     return float(min(ratios)) if ratios else None
 
 

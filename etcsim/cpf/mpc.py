@@ -68,8 +68,8 @@ class PathFollowerMpc:
         Turn-rate bound, rad/s.
     gains : tuple of float
         (k1, k2, k3) of the auxiliary law (3.45).
-    v_d : float
-        Constant desired speed of the path parameter.
+    speed : DesiredSpeed
+        Desired speed v_d(gamma) and its time-like variable z.
     k_c, tanh_gain : float
         Coordination gain and tanh gain mu of (3.26), for the predicted v_c.
     weights : sequence of float
@@ -77,22 +77,22 @@ class PathFollowerMpc:
     """
 
     def __init__(
-        self, path: Path, tick, spec: MpcSpec, r_max, gains, v_d, k_c, tanh_gain, weights
+        self, path: Path, tick, spec: MpcSpec, r_max, gains, speed, k_c, tanh_gain, weights
     ) -> None:
         self.path, self.tick, self.spec = path, tick, spec
-        self.r_max, self.gains, self.v_d = r_max, gains, v_d
+        self.r_max, self.gains, self.speed = r_max, gains, speed
         self.k_c, self.mu, self.weights = k_c, tanh_gain, list(weights)
         self.n_steps = max(1, round(spec.horizon / tick))
         self._solver = None
         self._warm = None
 
-    def _predicted_vc(self, gamma, tau, vc0, estimates):
+    def _predicted_vc(self, gamma, tau, vc0, z_estimates):
         if self.spec.vc_prediction == "hold" or not self.weights:
             return vc0
-        # z = gamma / v_d for constant v_d; estimates advance at v_d over the horizon (3.42e,f).
+        # Along the nominal flow an estimate's z grows at exactly 1 per second (3.42e,f).
+        z_i = self.speed.z_symbolic(gamma)
         s = sum(
-            a * (gamma - (est + self.v_d * tau)) / self.v_d
-            for a, est in zip(self.weights, estimates, strict=True)
+            a * (z_i - (z_est + tau)) for a, z_est in zip(self.weights, z_estimates, strict=True)
         )
         return -self.k_c * ca.tanh(self.mu * s)
 
@@ -100,7 +100,7 @@ class PathFollowerMpc:
         ex, ey, epsi, gamma = state[0], state[1], state[2], state[3]
         v_gamma, r = control[0], control[1]
         _, _, g, kappa, _ = self.path.geometry(gamma)
-        speed_ref = self.v_d + self._predicted_vc(gamma, tau, vc0, estimates)
+        speed_ref = self.speed.symbolic(gamma) + self._predicted_vc(gamma, tau, vc0, estimates)
         dex, dey, depsi = error_dynamics(ex, ey, epsi, v_gamma, r, g, kappa, g * speed_ref)
         q, rw = self.spec.Q, self.spec.R
         ua0 = -v_gamma + speed_ref * ca.cos(epsi)
@@ -165,7 +165,7 @@ class PathFollowerMpc:
     def _contractive_expression(self, x0, u0, x1, vc0, k1, k2, k3):
         ex, ey, epsi, gamma = x0[0], x0[1], x0[2], x0[3]
         _, _, g, kappa, _ = self.path.geometry(gamma)
-        speed = g * (self.v_d + vc0)
+        speed = g * (self.speed.symbolic(gamma) + vc0)
         target = lyapunov_rate_under_law(ex, ey, epsi, k1, k2, k3)
         if self.spec.contractive == "instantaneous":
             return lyapunov_rate(ex, ey, epsi, u0[0], u0[1], g, kappa, speed, k3) - target
@@ -174,13 +174,15 @@ class PathFollowerMpc:
             return (v1 - lyapunov(ex, ey, epsi, k3)) / self.tick - target
         return None
 
-    def solve(self, state, vc0: float, estimates, fallback) -> MpcSolution:
+    def solve(self, state, vc0: float, z_estimates, fallback) -> MpcSolution:
         """First optimal control from state (e_x, e_y, e_psi, gamma); `fallback` = u_n(x).
+
+        `z_estimates` are the time-like variables z(gammahat_ij) of the neighbour estimates.
 
         On an IPOPT failure the fallback law is returned with ``success=False`` (spec 03 §4.5).
         Controls are clipped to U_pf: IPOPT relaxes simple bounds by about 1e-8.
         """
-        p = np.concatenate([state, [vc0], estimates])
+        p = np.concatenate([state, [vc0], z_estimates])
         n = self.n_steps
         if self._warm is None:
             w0 = np.concatenate([np.tile(fallback, n), np.tile(state, n + 1)])

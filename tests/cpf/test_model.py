@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from etcsim.cpf.coordination import condition_margins, quiescent_spread_factor
+from etcsim.cpf.coordination import DesiredSpeed, condition_margins, quiescent_spread_factor
 from etcsim.cpf.model import (
     error_dynamics,
     lyapunov,
@@ -116,7 +116,15 @@ def test_lemma_3_4_and_3_5(rng):
 def test_condition_margins_of_the_missions():
     """§8.1 item 1 with the §7.1 table: all hold, (3.46b) with equality on the circles."""
     common = dict(
-        v_d=0.02, k_c=0.008, u_min=0.2, u_max=2.0, r_max=0.2, v_max=0.05, k1=K1, k2=0.06, k3=0.09
+        speed=DesiredSpeed(0.02, None, 0.0, (0.0, 1.0)),
+        k_c=0.008,
+        u_min=0.2,
+        u_max=2.0,
+        r_max=0.2,
+        v_max=0.05,
+        k1=K1,
+        k2=0.06,
+        k3=0.09,
     )
     lines = condition_margins(build_paths(LINES), np.linspace(-1, 3, 101), **common)
     assert lines["C1.2 c_u > 0 (vehicle 1)"] == pytest.approx(0.8)
