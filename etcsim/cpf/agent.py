@@ -22,6 +22,7 @@ gammahat_ij = Phi(t_recv - t_sent; gamma_j(t_sent)), the nominal flow (gamma + v
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,7 +30,14 @@ from etcsim.cpf.coordination import correction_speed
 from etcsim.cpf.model import lyapunov, lyapunov_law, path_error
 from etcsim.engine.behaviour import LtiDynamics, Outgoing, Reset, Trigger, next_multiple
 
-__all__ = ["CoordinationAgent", "CoordinationNetwork", "CpfNetwork", "CpfVehicle", "VehicleCore"]
+__all__ = [
+    "CoordinationAgent",
+    "CoordinationNetwork",
+    "CpfNetwork",
+    "CpfVehicle",
+    "EtcSettings",
+    "VehicleCore",
+]
 
 CORE = ("x", "y", "wx", "wy", "psi", "gamma", "u", "r", "v_gamma", "v_c")
 _C = {name: k for k, name in enumerate(CORE)}
@@ -141,29 +149,48 @@ class _HeldInputs:
         return dz
 
 
+@dataclass(frozen=True)
+class EtcSettings:
+    """What every CPF/coordination agent shares about communication and estimation.
+
+    Attributes
+    ----------
+    comm : CommSpec
+        Mode (etc, periodic, continuous) and period.
+    speed : DesiredSpeed
+        v_d(gamma), the estimators' nominal model.
+    threshold : callable
+        eta(t) of the trigger (3.33).
+    monitoring : MonitoringSpec
+        Exact or sampled trigger monitoring.
+    init : {"exact", "zero"}
+        Estimator initialisation (spec 03 §7.4).
+    compensation : bool
+        Delay-compensated resets (3.36).
+    record_estimates : bool
+        Report the estimates as ``est<j>`` signals.
+    """
+
+    comm: object
+    speed: object
+    threshold: object
+    monitoring: object
+    init: str = "exact"
+    compensation: bool = True
+    record_estimates: bool = True
+
+
 class _Etc:
     """Replica, estimates, trigger and messages shared by both ETC behaviours.
 
     Layout: the replica at ``offset`` and one estimate per neighbour after it.
     """
 
-    def _setup_etc(
-        self,
-        agent,
-        offset,
-        neighbours,
-        weights,
-        gamma0_all,
-        comm,
-        speed,
-        threshold,
-        monitoring,
-        init,
-        compensation,
-        record_estimates,
-    ) -> np.ndarray:
-        self.agent, self.speed = agent, speed
-        self.record_estimates = record_estimates
+    def _setup_etc(self, agent, offset, neighbours, weights, gamma0_all, etc: EtcSettings):
+        self.agent, self.speed = agent, etc.speed
+        self.record_estimates = etc.record_estimates
+        comm, threshold, monitoring = etc.comm, etc.threshold, etc.monitoring
+        compensation, init = etc.compensation, etc.init
         self.neighbours = [int(j) for j in neighbours]
         self.weights = np.asarray(weights, dtype=float)
         self.comm, self.threshold, self.compensation = comm, threshold, compensation
@@ -232,43 +259,16 @@ class CpfVehicle(_HeldInputs, _Etc):
     """A vehicle of the full loop: `VehicleCore` plus ETC (see the module docstring)."""
 
     def __init__(
-        self,
-        core: VehicleCore,
-        pose0,
-        gamma0_all,
-        neighbours,
-        weights,
-        *,
-        comm,
-        tick,
-        speed,
-        threshold,
-        monitoring,
-        init,
-        compensation,
-        record_estimates=True,
+        self, core: VehicleCore, pose0, gamma0_all, neighbours, weights, *, tick, etc: EtcSettings
     ) -> None:
         self.core, self.tick_period = core, tick
         self._gamma = _C["gamma"]
         n_core = len(CORE)
-        etc = self._setup_etc(
-            core.index,
-            n_core,
-            neighbours,
-            weights,
-            gamma0_all,
-            comm,
-            speed,
-            threshold,
-            monitoring,
-            init,
-            compensation,
-            record_estimates,
-        )
-        z0 = np.concatenate([core.initial(*pose0, gamma0_all[core.index]), etc])
+        state = self._setup_etc(core.index, n_core, neighbours, weights, gamma0_all, etc)
+        z0 = np.concatenate([core.initial(*pose0, gamma0_all[core.index]), state])
         z0[:n_core] = core.tick(0.0, z0[:n_core], self.estimates(z0), self.weights)
         self.z0 = z0
-        self._nominal = [] if speed.constant is not None else self._estimator_slots()
+        self._nominal = [] if etc.speed.constant is not None else self._estimator_slots()
         self._rebuild(z0)
 
     def _rebuild(self, z) -> None:
@@ -373,39 +373,12 @@ class CoordinationAgent(_Etc):
     """Ideal path following (3.19) with ETC: gamma' = v_d + v_c, v_c from (3.26) continuously."""
 
     def __init__(
-        self,
-        agent,
-        gamma0_all,
-        neighbours,
-        weights,
-        *,
-        comm,
-        speed,
-        k_c,
-        mu,
-        threshold,
-        monitoring,
-        init,
-        compensation,
-        record_estimates=True,
+        self, agent, gamma0_all, neighbours, weights, *, k_c, mu, etc: EtcSettings
     ) -> None:
         self.k_c, self.mu = k_c, mu
         self._gamma = 0
-        etc = self._setup_etc(
-            agent,
-            1,
-            neighbours,
-            weights,
-            gamma0_all,
-            comm,
-            speed,
-            threshold,
-            monitoring,
-            init,
-            compensation,
-            record_estimates,
-        )
-        self.z0 = np.concatenate([[gamma0_all[agent]], etc])
+        state = self._setup_etc(agent, 1, neighbours, weights, gamma0_all, etc)
+        self.z0 = np.concatenate([[gamma0_all[agent]], state])
 
     def v_c(self, z):
         """(3.26) on the current estimates."""

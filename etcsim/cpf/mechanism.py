@@ -21,6 +21,7 @@ from etcsim.cpf.agent import (
     CoordinationNetwork,
     CpfNetwork,
     CpfVehicle,
+    EtcSettings,
     VehicleCore,
 )
 from etcsim.cpf.coordination import (
@@ -228,72 +229,41 @@ class _Cpf:
         gamma0 = np.array([v.gamma for v in p.vehicles.initial])
         c = p.coordination
         speed = desired_speed(scenario)
+        etc = EtcSettings(
+            comm=p.comm,
+            speed=speed,
+            threshold=p.threshold,
+            monitoring=scenario.monitoring,
+            init=p.estimator_init,
+            compensation=p.delay_compensation,
+            record_estimates=scenario.output.estimates,
+        )
+        links = [
+            (topology.in_neighbours(i), topology.adjacency[i, topology.in_neighbours(i)])
+            for i in range(topology.n)
+        ]
         if not self.full:
             if p.comm.mode == "continuous":
                 return [CoordinationNetwork(gamma0, topology.adjacency, speed, c.k_c, c.tanh_gain)]
-            agents = []
-            for i in range(topology.n):
-                nb = topology.in_neighbours(i)
-                agents.append(
-                    CoordinationAgent(
-                        i,
-                        gamma0,
-                        nb,
-                        topology.adjacency[i, nb],
-                        comm=p.comm,
-                        speed=speed,
-                        k_c=c.k_c,
-                        mu=c.tanh_gain,
-                        threshold=p.threshold,
-                        monitoring=scenario.monitoring,
-                        init=p.estimator_init,
-                        compensation=p.delay_compensation,
-                        record_estimates=scenario.output.estimates,
-                    )
-                )
-            return agents
+            return [
+                CoordinationAgent(i, gamma0, nb, w, k_c=c.k_c, mu=c.tanh_gain, etc=etc)
+                for i, (nb, w) in enumerate(links)
+            ]
         paths = build_paths(p.paths)
+        limits = {"u_min": p.vehicles.u_min, "u_max": p.vehicles.u_max, "r_max": p.vehicles.r_max}
+        coord = {"speed": speed, "k_c": c.k_c, "mu": c.tanh_gain}
         cores = []
-        for i in range(topology.n):
-            nb = topology.in_neighbours(i)
-            mpc = PathFollowerMpc(
-                paths[i],
-                p.tick,
-                p.mpc,
-                p.vehicles.r_max,
-                (p.lyapunov.k1[i], p.lyapunov.k2, p.lyapunov.k3),
-                speed,
-                c.k_c,
-                c.tanh_gain,
-                topology.adjacency[i, nb],
-            ).build()
-            limits = {
-                "u_min": p.vehicles.u_min,
-                "u_max": p.vehicles.u_max,
-                "r_max": p.vehicles.r_max,
-            }
-            coord = {"speed": speed, "k_c": c.k_c, "mu": c.tanh_gain}
+        for i, (_, w) in enumerate(links):
             gains = (p.lyapunov.k1[i], p.lyapunov.k2, p.lyapunov.k3)
+            mpc = PathFollowerMpc(
+                paths[i], p.tick, p.mpc, p.vehicles.r_max, gains, speed, c.k_c, c.tanh_gain, w
+            ).build()
             cores.append(VehicleCore(i, paths[i], mpc, limits, gains, coord))
         poses = [(v.x, v.y, v.psi) for v in p.vehicles.initial]
         if p.comm.mode == "continuous":
             return [CpfNetwork(cores, poses, gamma0, topology.adjacency, p.tick)]
         return [
-            CpfVehicle(
-                core,
-                poses[i],
-                gamma0,
-                topology.in_neighbours(i),
-                topology.adjacency[i, topology.in_neighbours(i)],
-                comm=p.comm,
-                tick=p.tick,
-                speed=speed,
-                threshold=p.threshold,
-                monitoring=scenario.monitoring,
-                init=p.estimator_init,
-                compensation=p.delay_compensation,
-                record_estimates=scenario.output.estimates,
-            )
+            CpfVehicle(core, poses[i], gamma0, *links[i], tick=p.tick, etc=etc)
             for i, core in enumerate(cores)
         ]
 
