@@ -240,3 +240,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except EtcsimError as exc:
         print(exc, file=sys.stderr)
         return 1
+    except BrokenPipeError:
+        # The reader (e.g. `| head`) went away: not an error of ours.
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115
+        return 0
