@@ -22,7 +22,6 @@ from etcsim.cpf.agent import (
     CpfNetwork,
     CpfVehicle,
     EtcSettings,
-    VehicleCore,
 )
 from etcsim.cpf.coordination import (
     DesiredSpeed,
@@ -32,6 +31,7 @@ from etcsim.cpf.coordination import (
 )
 from etcsim.cpf.mpc import MpcSpec, PathFollowerMpc
 from etcsim.cpf.paths import PathsSpec, build_paths, path_count
+from etcsim.cpf.vehicle import VehicleCore
 from etcsim.engine.topology import Topology
 from etcsim.triggers import ExpDecayThreshold, Threshold
 
