@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from etcsim.analysis.metrics import broadcast_times
 from etcsim.engine import LtiDynamics, Outgoing, Reset, SeedTree, Simulation, SolverSpec, Trigger
 from etcsim.engine.behaviour import next_multiple
 from etcsim.scenario import load_scenario
@@ -30,6 +31,11 @@ def tmp_run(tmp_path) -> Path:
 def scenario(name: str, *overrides: str, seed: int | None = None):
     """A shipped scenario with overrides."""
     return load_scenario(SCENARIOS / f"{name}.yaml", overrides, seed)
+
+
+def broadcasts(run):
+    """Broadcast instants per agent of a `RunResult` (index 0 for agent 1)."""
+    return broadcast_times(run.events, run.topology.n)
 
 
 class Ticker:

@@ -7,18 +7,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from etcsim.analysis.metrics import broadcast_times, signal_matrix, xi_norm
+from etcsim.analysis.metrics import signal_matrix, xi_norm
 from etcsim.consensus.mechanism import resolve_gains
 from etcsim.runner import simulate
-from tests.conftest import scenario
+from tests.conftest import broadcasts, scenario
 
 GOLDEN = (
     Path(__file__).resolve().parent.parent / "golden" / "consensus_six_agents_first_events.json"
 )
-
-
-def event_times(run):
-    return broadcast_times(run.events, run.topology.n)
 
 
 @pytest.fixture(scope="module")
@@ -158,7 +154,7 @@ def centralised_etc_a(run, t_end):
 def test_matches_centralised_reference(etc_a):
     """Item 10: first events per agent to 1e-6 s and ||xi|| to 1e-6 over the first 1.5 s."""
     ref, samples = centralised_etc_a(etc_a, 1.5)
-    got = event_times(etc_a)
+    got = broadcasts(etc_a)
     for i in range(6):
         k = ref[i].size
         assert k >= 1
@@ -177,7 +173,7 @@ def test_golden_first_events(etc_a):
     Regenerate with ``python tools/regen_golden.py consensus_six_agents``.
     """
     golden = json.loads(GOLDEN.read_text())
-    got = event_times(etc_a)
+    got = broadcasts(etc_a)
     for agent, times in golden["first_events"].items():
         mine = got[int(agent) - 1][: len(times)]
         diff = np.max(np.abs(mine - np.array(times)))
@@ -241,7 +237,7 @@ def test_bound_and_confinement_in_every_shipped_example(name):
 def test_three_vehicles_reach_agreement():
     """§8.3 re-simulation [proto]: events (29, 82, 67), no events after 3.5 s, agreement."""
     run = simulate(scenario("three_vehicles"))
-    times = event_times(run)
+    times = broadcasts(run)
     assert [t.size for t in times] == [29, 82, 67]
     assert max(t.max() for t in times) < 3.5
     _, x = signal_matrix(run.signals, "x", 3)
@@ -306,6 +302,6 @@ def test_python_callable_nonlinearity_through_the_api():
     custom = dataclasses.replace(
         base, params=dataclasses.replace(base.params, f=PythonTerm(function=f))
     )
-    a, b = event_times(simulate(base)), event_times(simulate(custom))
+    a, b = broadcasts(simulate(base)), broadcasts(simulate(custom))
     for x, y in zip(a, b, strict=True):
         np.testing.assert_allclose(x, y, atol=1e-12)

@@ -6,19 +6,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from etcsim.analysis.metrics import broadcast_times, scalar_matrix
+from etcsim.analysis.metrics import scalar_matrix
 from etcsim.cpf.coordination import min_inter_event_time, quiescent_spread_factor
 from etcsim.runner import simulate
-from tests.conftest import scenario
+from tests.conftest import broadcasts, scenario
 
 GOLDEN = (
     Path(__file__).resolve().parent.parent / "golden" / "cpf_delay_coordination_first_events.json"
 )
 EPS, K_C, DELAY = 0.005, 0.008, 2.0
-
-
-def broadcasts(run):
-    return broadcast_times(run.events, run.topology.n)
 
 
 @pytest.fixture(scope="module")

@@ -4,20 +4,16 @@ missions under the ``slow`` marker, and the MPC's own guarantees (C10, C12, fall
 import numpy as np
 import pytest
 
-from etcsim.analysis.metrics import broadcast_times, scalar_matrix
+from etcsim.analysis.metrics import scalar_matrix
 from etcsim.cpf.coordination import DesiredSpeed
 from etcsim.cpf.model import lyapunov_law, lyapunov_rate, lyapunov_rate_under_law, path_error
 from etcsim.cpf.mpc import MpcSpec, PathFollowerMpc
 from etcsim.cpf.paths import LinePaths, build_paths
 from etcsim.runner import simulate
-from tests.conftest import scenario
+from tests.conftest import broadcasts, scenario
 
 EPS = 0.005
 CONSTANT = DesiredSpeed(0.02, None, 0.0, (0.0, 1.0))
-
-
-def broadcasts(run):
-    return broadcast_times(run.events, run.topology.n)
 
 
 @pytest.fixture(scope="module")
