@@ -20,7 +20,14 @@ import math
 import numpy as np
 
 from etcsim.consensus.model import AgentModel
-from etcsim.engine.behaviour import LtiDynamics, Outgoing, Reset, Trigger, next_multiple
+from etcsim.engine.behaviour import (
+    LtiDynamics,
+    Outgoing,
+    Reset,
+    Trigger,
+    next_multiple,
+    on_grid,
+)
 from etcsim.engine.settings import MonitoringSpec
 from etcsim.triggers import state_error
 
@@ -207,9 +214,9 @@ class ConsensusAgent:
     def on_tick(self, t: float, z: np.ndarray) -> Reset:
         """Periodic broadcast and/or ZOH control update."""
         reset = Reset(z)
-        if self.law == "periodic" and _on_grid(t, self.period):
+        if self.law == "periodic" and on_grid(t, self.period):
             reset = self._broadcast(z)
-        if self.zoh and _on_grid(t, self.Ts):
+        if self.zoh and on_grid(t, self.Ts):
             z = reset.z.copy()
             z[self._u] = self.control(z)
             reset = Reset(z, reset.outbox)
@@ -259,10 +266,6 @@ class ConsensusAgent:
     def position(self, z: np.ndarray) -> np.ndarray:
         """The state x_i (its first components are positions in the vehicle examples)."""
         return self.state(z)
-
-
-def _on_grid(t: float, period: float) -> bool:
-    return abs(t / period - round(t / period)) < 1e-6
 
 
 class ConsensusNetwork:

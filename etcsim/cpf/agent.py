@@ -28,7 +28,14 @@ import numpy as np
 
 from etcsim.cpf.coordination import correction_speed
 from etcsim.cpf.vehicle import CORE, VehicleCore, core_index
-from etcsim.engine.behaviour import LtiDynamics, Outgoing, Reset, Trigger, next_multiple
+from etcsim.engine.behaviour import (
+    LtiDynamics,
+    Outgoing,
+    Reset,
+    Trigger,
+    next_multiple,
+    on_grid,
+)
 
 __all__ = [
     "CoordinationAgent",
@@ -164,8 +171,7 @@ class _Etc:
         return next_multiple(after, self.comm.period) if self.comm.mode == "periodic" else math.inf
 
     def _periodic_due(self, t) -> bool:
-        p = self.comm.period
-        return self.comm.mode == "periodic" and abs(t / p - round(t / p)) < 1e-6
+        return self.comm.mode == "periodic" and on_grid(t, self.comm.period)
 
 
 class CpfVehicle(_HeldInputs, _Etc):
@@ -200,7 +206,7 @@ class CpfVehicle(_HeldInputs, _Etc):
         """Periodic broadcast if due, then Algorithm 3.1 steps 4-7 at MPC ticks."""
         reset = self._broadcast(z) if self._periodic_due(t) else Reset(z)
         z = reset.z
-        if abs(t / self.tick_period - round(t / self.tick_period)) < 1e-6:
+        if on_grid(t, self.tick_period):
             z = z.copy()
             z[: len(CORE)] = self.core.tick(t, z[: len(CORE)], self.estimates(z), self.weights)
             self._rebuild(z)

@@ -37,7 +37,15 @@ from typing import Literal, Protocol
 
 import numpy as np
 
-__all__ = ["Behaviour", "LtiDynamics", "Outgoing", "Reset", "Trigger", "next_multiple"]
+__all__ = [
+    "Behaviour",
+    "LtiDynamics",
+    "Outgoing",
+    "Reset",
+    "Trigger",
+    "next_multiple",
+    "on_grid",
+]
 
 TriggerFunction = Callable[[float | np.ndarray, np.ndarray], np.ndarray]
 
@@ -117,6 +125,15 @@ class Behaviour(Protocol):
     def sample(self, t: np.ndarray, z: np.ndarray) -> Mapping[int, Mapping[str, np.ndarray]]: ...
 
     def position(self, z: np.ndarray) -> np.ndarray | None: ...
+
+
+def on_grid(t: float, period: float) -> bool:
+    """Whether `t` is one of the instants k * period (to a relative 1e-6 of the period).
+
+    A behaviour with several tick families (say MPC ticks and periodic broadcasts) uses it in
+    ``on_tick`` to tell which of them is due.
+    """
+    return abs(t / period - round(t / period)) < 1e-6
 
 
 def next_multiple(after: float, period: float) -> float:
