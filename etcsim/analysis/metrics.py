@@ -12,7 +12,7 @@ __all__ = [
     "broadcast_times",
     "disagreement",
     "event_summary",
-    "inter_event_times",
+    "max_estimate_gap",
     "scalar_matrix",
     "signal_matrix",
     "xi_norm",
@@ -57,17 +57,33 @@ def xi_norm(x: np.ndarray, topology: Topology) -> np.ndarray:
     return np.linalg.norm((x - centre[:, None, :]).reshape(len(x), -1), axis=1)
 
 
+def max_estimate_gap(signals: pa.Table, n_agents: int, reference: np.ndarray) -> float | None:
+    """max over agents i, neighbours j and the grid of ||est_ij - reference_j||.
+
+    `reference` has shape (k, N, d): the quantity each ``est<j>`` signal estimates (the sender's
+    replica, or its true state). None when the run recorded no estimates (``output.estimates``).
+    """
+    worst = None
+    for j in range(n_agents):
+        name = f"est{j + 1}"
+        if name in signals.column_names:
+            est = scalar_matrix(signals, name, n_agents)[1][..., None]
+        elif f"{name}_1" in signals.column_names:
+            est = signal_matrix(signals, name, n_agents)[1]
+        else:
+            continue
+        gap = np.linalg.norm(est - reference[:, j : j + 1, :], axis=-1)
+        if np.isfinite(gap).any():
+            worst = max(worst or 0.0, float(np.nanmax(gap)))
+    return worst
+
+
 def broadcast_times(events: pa.Table, n_agents: int) -> list[np.ndarray]:
     """Sorted broadcast instants of each agent, index 0 for agent 1."""
     sent = events.filter(pc.equal(events.column("kind"), "broadcast"))
     t = sent.column("t").to_numpy()
     agent = sent.column("agent").to_numpy()
     return [np.sort(t[agent == i]) for i in range(1, n_agents + 1)]
-
-
-def inter_event_times(events: pa.Table, agent: int) -> np.ndarray:
-    """Gaps between consecutive broadcasts of `agent` (1-based); [t0, t_1] is not counted."""
-    return np.diff(broadcast_times(events, agent)[agent - 1])
 
 
 def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:
@@ -84,8 +100,9 @@ def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:
         )
     }
     agents = {}
-    for i in range(1, n_agents + 1):
-        iet = inter_event_times(events, i)
+    # Inter-event times: gaps between consecutive broadcasts; [t0, t_1] is not counted.
+    for i, sent in enumerate(broadcast_times(events, n_agents), start=1):
+        iet = np.diff(sent)
         agents[str(i)] = {
             "broadcasts": int(np.sum((kind == "broadcast") & (agent == i))),
             "deliveries": int(np.sum((kind == "deliver") & (agent == i))),

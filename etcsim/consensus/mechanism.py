@@ -8,7 +8,7 @@ from typing import Literal
 import numpy as np
 
 from etcsim.analysis.figures import plot_components, plot_errors, plot_raster, plot_series
-from etcsim.analysis.metrics import signal_matrix, xi_norm
+from etcsim.analysis.metrics import max_estimate_gap, signal_matrix, xi_norm
 from etcsim.config import config, param
 from etcsim.consensus.agent import ConsensusAgent, ConsensusNetwork
 from etcsim.consensus.bounds import iet_lower_bound, tau1_corrected, ultimate_bounds
@@ -212,7 +212,10 @@ def common_metrics(scenario, topology, signals, reports, model: AgentModel, etc:
     e = signals.column("e_norm").to_numpy()
     h = signals.column("h").to_numpy()
     out["error_excess_max"] = float(np.max(e - h))
-    out["max_receiver_error"] = receiver_error(signals, topology, model.n)
+    # spec 02 §4.7: the receiver-side mismatch ||xhat_j - xhat_ij||.
+    out["max_receiver_error"] = max_estimate_gap(
+        signals, topology.n, signal_matrix(signals, "xhat", topology.n)[1]
+    )
     ratios = [
         (t1 - t0) / iet_lower_bound(h1, ubar, model.kappa)
         for rep in reports.values()
@@ -220,22 +223,6 @@ def common_metrics(scenario, topology, signals, reports, model: AgentModel, etc:
     ]
     out["iet_bound_ratio_min"] = float(min(ratios)) if ratios else None
     return out
-
-
-def receiver_error(signals, topology: Topology, n: int) -> float | None:
-    """max over links j -> i and the grid of ||xhat_j - xhat_ij|| (spec 02 §4.7)."""
-    N = topology.n
-    _, replica = signal_matrix(signals, "xhat", N)
-    worst = None  # stays None when the run did not record estimates (output.estimates)
-    for j in range(N):
-        name = f"est{j + 1}"
-        if f"{name}_1" not in signals.column_names:
-            continue
-        _, est = signal_matrix(signals, name, N)
-        gap = np.linalg.norm(est - replica[:, j : j + 1, :], axis=-1)
-        if np.isfinite(gap).any():
-            worst = max(worst or 0.0, float(np.nanmax(gap)))
-    return worst
 
 
 class _Consensus:

@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 
 from etcsim.analysis.figures import plot_raster
-from etcsim.analysis.metrics import broadcast_times, scalar_matrix
+from etcsim.analysis.metrics import broadcast_times, max_estimate_gap, scalar_matrix
 from etcsim.config import config, param
 from etcsim.cpf import figures
 from etcsim.cpf.agent import (
@@ -270,9 +270,10 @@ class _Cpf:
     def metrics(self, scenario, topology, events, signals, reports) -> dict:
         """Coordination, estimation, input and MPC metrics (spec 03 §8.2 outputs)."""
         p = scenario.params
+        speed = desired_speed(scenario)
         t, gamma = scalar_matrix(signals, "gamma", topology.n)
         spread = gamma.max(axis=1) - gamma.min(axis=1)
-        z = desired_speed(scenario).z(gamma)
+        z = speed.z(gamma)
         xi = np.linalg.norm(z - z.mean(axis=1, keepdims=True), axis=1)
         out = {
             "final_gamma_spread": float(spread[-1]),
@@ -283,14 +284,13 @@ class _Cpf:
             or any(ln.loss is not None for ln in scenario.channel.links),
         }
         if p.comm.mode != "continuous":
-            out["max_receiver_error"] = _receiver_error(signals, gamma, topology)
+            # |gamma_j - gammahat_ij| against the sender's true parameter.
+            out["max_receiver_error"] = max_estimate_gap(signals, topology.n, gamma[..., None])
         if p.comm.mode == "etc":
             err = signals.column("gamma_err").to_numpy()
             eta = signals.column("eta").to_numpy()
             out["gamma_error_excess_max"] = float(np.max(err - eta))
-            out["iet_bound_ratio_min"] = _iet_ratio(
-                events, topology, p, desired_speed(scenario), self.full
-            )
+            out["iet_bound_ratio_min"] = _iet_ratio(events, topology, p, speed, self.full)
         kinds = events.column("kind").to_numpy(zero_copy_only=False)
         sent = events.column("t").to_numpy()[kinds == "broadcast"]
         out["last_broadcast_t"] = float(sent.max()) if sent.size else None
@@ -329,19 +329,6 @@ def _iet_ratio(events, topology, p, speed, full: bool) -> float | None:
                 bound = tau_min(b, speed.lipschitz, p.threshold.lower)
             ratios.append((t1 - t0) / bound)
     return float(min(ratios)) if ratios else None
-
-
-def _receiver_error(signals, gamma, topology) -> float | None:
-    worst = None  # stays None when the run did not record estimates (output.estimates)
-    for j in range(topology.n):
-        name = f"est{j + 1}"
-        if name not in signals.column_names:
-            continue
-        _, est = scalar_matrix(signals, name, topology.n)
-        gap = np.abs(est - gamma[:, j : j + 1])
-        if np.isfinite(gap).any():
-            worst = max(worst or 0.0, float(np.nanmax(gap)))
-    return worst
 
 
 def _mpc_metrics(signals, topology, reports) -> dict:
