@@ -57,6 +57,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--seed", type=int, help="root seed, replacing the scenario's")
     run.add_argument("--plot", action="store_true", help="also draw the figures")
+    run.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit with status 1 when a trigger invariant was violated",
+    )
     val = sub.add_parser("validate", help="check a scenario file and print it resolved")
     val.add_argument("scenario")
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
@@ -125,7 +130,22 @@ def _cmd_run(args) -> int:
         f"{scenario.name}: {totals['broadcasts']} broadcasts, {totals['deliveries']} deliveries, "
         f"{totals['drops']} drops in {time.perf_counter() - start:.2f} s -> {out}"
     )
+    if result.violations:
+        print(_violation_warning(result.violations, result.scenario.solver), file=sys.stderr)
+        return 1 if args.strict else 0
     return 0
+
+
+def _violation_warning(violations, solver) -> str:
+    t, agent, trigger, _ = min(violations)
+    worst = max(v[3] for v in violations)
+    agents = ", ".join(str(a + 1) for a in sorted({v[1] for v in violations}))
+    return (
+        f"warning: {len(violations)} trigger invariant violation(s) (g above "
+        f"solver.invariant_tol={solver.invariant_tol:g} of the threshold without firing) "
+        f"at agents {agents}; first: agent {agent + 1}, '{trigger}' at t={t:.9g} s; "
+        f"largest excess {worst:.3g}"
+    )
 
 
 def _cmd_validate(args) -> int:

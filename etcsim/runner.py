@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -25,6 +26,7 @@ class RunResult:
     events: pa.Table
     signals: pa.Table
     summary: dict
+    violations: tuple[tuple[float, int, str, float], ...] = ()
 
 
 def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None) -> RunResult:
@@ -54,6 +56,10 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
     events, signals = trace.events_table(), trace.signals_table()
     reports = {b.agent: b.report() for b in behaviours if hasattr(b, "report")}
     totals, agents = event_summary(events, topology.n)
+    totals["violations"] = len(trace.violations)
+    per_agent = Counter(v[1] for v in trace.violations)
+    for i, counts in agents.items():
+        counts["violations"] = per_agent[int(i) - 1]
     summary = {
         "scenario": scenario.name,
         "model": scenario.model,
@@ -64,4 +70,4 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         "metrics": mechanism.metrics(scenario, topology, events, signals, reports),
         "solver": dict(sorted(trace.counters.items())),
     }
-    return RunResult(scenario, topology, events, signals, summary)
+    return RunResult(scenario, topology, events, signals, summary, tuple(trace.violations))

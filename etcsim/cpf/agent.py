@@ -119,7 +119,11 @@ class _Etc:
         self.triggers = ()
         if comm.mode == "etc":
             period = monitoring.Ts if monitoring.mode == "sampled" else None
-            self.triggers = (Trigger("gamma_error", self._g, mode=monitoring.mode, period=period),)
+            self.triggers = (
+                Trigger(
+                    "gamma_error", self._g, mode=monitoring.mode, period=period, scale=threshold
+                ),
+            )
         values = np.zeros(1 + len(self.neighbours))
         if init == "exact":
             values[0] = gamma0_all[agent]

@@ -140,14 +140,18 @@ class HybridAgent:
             self._gate = Wake(env)
             self._arm(seg.t1, klass)
             planned = yield self._gate
-            if planned is not None and seg.needs_refine:
-                # Reached the start of the bracket undisturbed: locate the crossing now.
+            while planned is not None and seg.needs_refine:
+                # Reached a suspect window undisturbed: resolve it now.
                 self._refine(seg)
                 self._gate = Wake(env)
-                self._arm(seg.t1, Priority.TRIGGER)
+                self._arm(seg.t1, self._klass(seg))
                 planned = yield self._gate
             t_new = planned if planned is not None else env.now
-            forced = seg.which if planned is not None else None
+            forced = None
+            if planned is not None and seg.which is not None:
+                forced = self._exact[seg.which]
+            if seg.checks:
+                self._check_invariant(seg, t_new)
             if self._observe is not None:
                 self._observe(seg, t, t_new)
             self._record_segment(seg, t, t_new)
@@ -180,22 +184,32 @@ class HybridAgent:
         counters["segments"] += 1
         counters["nfev"] += seg.nfev
         counters["roots"] += seg.n_roots
+        counters["maxima"] += seg.n_maxima
+        return seg, self._klass(seg)
+
+    def _klass(self, seg: Segment) -> int:
+        """Priority class of the wake-up at the end of `seg`."""
         if seg.needs_refine:
-            return seg, Priority.REPLAN
+            return Priority.REPLAN
         if seg.which is not None:
-            seg.which = self._exact[seg.which]
-            return seg, Priority.TRIGGER
-        if seg.t1 in (self._next_tick, t_sample):
-            return seg, Priority.TICK
-        return seg, Priority.REPLAN
+            return Priority.TRIGGER
+        if seg.t1 in (self._next_tick, min(self._next_sample.values(), default=math.inf)):
+            return Priority.TICK
+        return Priority.REPLAN
 
     def _refine(self, seg: Segment) -> None:
-        nfev, n_roots = seg.nfev, seg.n_roots
+        before = seg.nfev, seg.n_roots, seg.n_maxima
         seg.refine()
         counters = self.sim.trace.counters
-        counters["nfev"] += seg.nfev - nfev
-        counters["roots"] += seg.n_roots - n_roots
-        seg.which = self._exact[seg.which]
+        counters["nfev"] += seg.nfev - before[0]
+        counters["roots"] += seg.n_roots - before[1]
+        counters["maxima"] += seg.n_maxima - before[2]
+
+    def _check_invariant(self, seg: Segment, t_new: float) -> None:
+        """Record the invariant violations of the span of `seg` the agent lived through."""
+        for v in seg.violations_before(t_new, self.sim.solver.invariant_tol):
+            name = self.behaviour.triggers[self._exact[v.trigger]].name
+            self.sim.trace.violation(self.index, v.t, name, v.excess)
 
     # --- restart: deliveries, triggers, ticks at one instant --------------------------------
 

@@ -64,12 +64,17 @@ class Trigger:
         Located continuously by root finding, or tested every `period` seconds.
     period : float, optional
         Sampling period in seconds, required in sampled mode.
+    scale : callable, optional
+        The trigger's threshold value at ``t`` (scalar or array), e.g. ``h_i(t)`` of (2.29):
+        the engine's invariant check ``g <= solver.invariant_tol * |scale(t)|`` is relative to
+        it. None means 1 (an absolute tolerance).
     """
 
     name: str
     g: TriggerFunction
     mode: Literal["exact", "sampled"] = "exact"
     period: float | None = None
+    scale: Callable[[float | np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         if self.mode == "sampled" and not (self.period and self.period > 0):

@@ -1,40 +1,60 @@
 """Segment propagators: the local state between two discontinuities, as a dense-output object.
 
-Two paths share one result type, `Segment` (style C3):
+Two paths share one result type, `Segment` (style C3), and one crossing search,
+`etcsim.engine.crossing.CrossingScan`, which guarantees that no crossing of an exact trigger is
+missed inside a step or a scan window (see that module for the guarantee and its tolerance):
 
-* `propagate_ode`: `scipy.integrate.solve_ivp` with one terminal event per exact trigger; roots
-  are located by brentq on the step interpolant (to about 4 EPS), so an event time is as exact
-  as the interpolant, which ``rtol``/``atol`` control.
+* `propagate_ode`: steps a `scipy.integrate` solver (any ``solver.method``) and, on every step,
+  samples each trigger function on the step interpolant at its ends and three interior points;
+  the first crossing is located by brentq on the interpolant (to 4 EPS, as solve_ivp does), so
+  an event time is as exact as the interpolant, which ``rtol``/``atol`` control.
 * `LtiPropagator.propagate`: for affine time-invariant dynamics the solution is
   ``exp(M_a (t - t0)) [z0; 1]``, evaluated exactly from one eigendecomposition of the augmented
   matrix ``M_a`` (or `scipy.linalg.expm` when it is defective). The trigger functions are scanned
-  on a grid of ``scan_step`` and the first sign change is refined by brentq on the exact
-  solution, so no ODE solver runs at all.
+  on a grid of at most ``scan_step`` (four windows at least) and the suspect windows are resolved
+  on the exact solution, so no ODE solver runs at all.
 
-  The refinement is lazy: the segment first reports only the bracket ``[lo, hi]`` of the first
-  sign change (``needs_refine``), and the agent calls `Segment.refine` when it actually reaches
-  ``lo``. Most plans are cut short by a message arrival, and their roots are never needed.
+  The resolution is lazy: the segment first ends at the start of the earliest suspect window
+  (``needs_refine``), and the agent calls `Segment.refine` when it actually reaches it. Most plans
+  are cut short by a message arrival, and their roots are never needed.
+
+Both paths keep the check points where a trigger rose above zero, and
+`Segment.violations_before` reports those where it exceeded ``invariant_tol`` times its
+threshold without firing (`Violation`) on the span the agent actually lived through.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy import integrate
+from scipy.integrate._ivp.rk import RkDenseOutput
 from scipy.linalg import expm
-from scipy.optimize import brentq
 
 from etcsim.engine.behaviour import LtiDynamics, Trigger
+from etcsim.engine.crossing import CrossingScan, Violation, suspect_windows, violations
 
 __all__ = ["LtiPropagator", "Segment", "propagate_ode"]
 
-# Root tolerance of the LTI path, matching solve_ivp's event location (4 EPS in time).
-_ROOT_XTOL = 4 * np.finfo(float).eps
 # Above this eigenvector condition number the eigendecomposition is not trusted.
 _MAX_EIGVEC_COND = 1e8
+# Check points of an ODE step, as fractions of the step: with both ends, five samples determine
+# the quartic interpolant of RK45 and give three second differences.
+_CHECKS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+# Fewest windows of an LTI scan, so that every window has a sampled second difference.
+_MIN_WINDOWS = 4
+# NOTE: RK23/RK45 interpolate as y_old + h Q p(x), p the powers x, x^2, .. of x = (t - t_old)/h.
+# At the fixed check fractions p is a constant matrix: one product per step instead of the
+# interpolant's own set-up, which costs as much as the rest of the per-step check.
+_CHECK_POWERS = {
+    order: np.cumprod(np.tile(_CHECKS[1:], (order + 1, 1)), axis=0) for order in (2, 3, 4)
+}
+_SOLVERS = {
+    name: getattr(integrate, name) for name in ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+}
 
 
 @dataclass(slots=True)
@@ -44,46 +64,63 @@ class Segment:
     Attributes
     ----------
     t0, t1 : float
-        Start and end of the segment; ``t1`` is the first trigger crossing if one was found.
+        Start and end of the segment; ``t1`` is the first trigger crossing if one was found, or
+        the start of the next suspect window while ``needs_refine``.
     which : int or None
         Index of the exact trigger that crosses at ``t1``, or None when the segment simply ends.
-    nfev, n_roots : int
-        Right-hand side (or propagator) evaluations and located roots, for solver statistics.
+    nfev, n_roots, n_maxima : int
+        Right-hand side (or propagator) evaluations, located roots and window maximisations,
+        for solver statistics.
+    checks : list of (ndarray, ndarray)
+        Check points ``(times, values)`` of the stretches that can hold a violation, for
+        `violations_before`. Samples before the first suspect window are negative by
+        construction (a non-negative one ends a quiet run, `suspect_windows`), so only a
+        stretch that starts with a trigger already ``>= 0`` can: one that the agent's restart
+        test did not fire.
     """
 
     t0: float
     t1: float
     which: int | None
     evaluate: Callable[[float | np.ndarray], np.ndarray]
+    triggers: Sequence[Trigger] = ()
     nfev: int = 0
     n_roots: int = 0
-    bracket: tuple[float, float, list[Trigger], list[int]] | None = None
+    n_maxima: int = 0
+    checks: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    scan: CrossingScan | None = None
+    t_plan: float = math.nan
 
     def __call__(self, t: float | np.ndarray) -> np.ndarray:
         return self.evaluate(t)
 
     @property
     def needs_refine(self) -> bool:
-        """A sign change is bracketed in ``[t1, bracket hi]`` but not yet located."""
-        return self.bracket is not None
+        """A suspect window starts at ``t1`` and is not resolved yet."""
+        return self.scan is not None
+
+    def violations_before(self, t: float, invariant_tol: float) -> list[Violation]:
+        """Check points before `t` and before the crossing where the invariant was broken."""
+        until = min(t, self.t1)
+        found = []
+        for times, values in self.checks:
+            found += violations(self.triggers, times, values, invariant_tol, until)
+        return found
 
     def refine(self) -> None:
-        """Locate the bracketed crossing by brentq on the exact solution; sets t1 and which."""
-        lo, hi, triggers, indices = self.bracket
-        self.bracket = None
-        best = (hi, None)
-        for trig, k in zip(triggers, indices, strict=True):
-            root, info = brentq(
-                lambda s, g=trig.g: float(g(s, self.evaluate(s))),
-                lo,
-                hi,
-                xtol=_ROOT_XTOL,
-                full_output=True,
-            )
-            self.nfev += info.function_calls
-            self.n_roots += 1
-            best = min(best, (root, k), key=lambda rk: rk[0])
-        self.t1, self.which = float(best[0]), best[1]
+        """Resolve the suspect window at ``t1``: the crossing, or the next window, or the end."""
+        scan = self.scan
+        nfev, n_roots, n_maxima = scan.nfev, scan.n_roots, scan.n_maxima
+        found = scan.resolve_next()
+        self.nfev += scan.nfev - nfev
+        self.n_roots += scan.n_roots - n_roots
+        self.n_maxima += scan.n_maxima - n_maxima
+        if found is not None:
+            (self.t1, self.which), self.scan = found, None
+        elif scan.next_start is not None:
+            self.t1 = scan.next_start
+        else:
+            self.t1, self.scan = self.t_plan, None
 
 
 def _constant(t0: float, z0: np.ndarray) -> Segment:
@@ -93,6 +130,20 @@ def _constant(t0: float, z0: np.ndarray) -> Segment:
         return z0.copy() if np.ndim(t) == 0 else np.repeat(z0[:, None], np.size(t), axis=1)
 
     return Segment(t0, t0, None, evaluate)
+
+
+def _at_checks(dense, times: np.ndarray) -> np.ndarray:
+    """The step interpolant at the check points ``times`` (the step's last four)."""
+    if isinstance(dense, RkDenseOutput):
+        return dense.y_old[:, None] + dense.h * (dense.Q @ _CHECK_POWERS[dense.order])
+    return dense(times)
+
+
+def _trigger_values(triggers: Sequence[Trigger], t: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Every trigger function at the instants `t` (k,): shape (len(triggers), k)."""
+    if len(triggers) == 1:
+        return np.asarray(triggers[0].g(t, z), dtype=float)[None]
+    return np.array([trig.g(t, z) for trig in triggers], dtype=float)
 
 
 def propagate_ode(
@@ -117,41 +168,52 @@ def propagate_ode(
     z0 : ndarray, shape (n,)
         State at `t0`.
     triggers : sequence of Trigger
-        Exact triggers, located as terminal upward crossings.
+        Exact triggers, located as upward crossings of zero.
     rtol, atol : float
-        solve_ivp tolerances; they bound the error of the located event times.
+        Solver tolerances; they bound the error of the located event times.
     method : str
-        solve_ivp method.
+        A `scipy.integrate` solver: RK45, RK23, DOP853, Radau, BDF or LSODA.
     """
     if t_end <= t0:
         return _constant(t0, z0)
-    events = []
-    for trig in triggers:
-
-        def event(t, z, g=trig.g):
-            return float(g(t, z))
-
-        event.terminal = True
-        event.direction = 1.0
-        events.append(event)
-    sol = solve_ivp(
-        fun,
-        (t0, t_end),
-        z0,
-        method=method,
-        rtol=rtol,
-        atol=atol,
-        dense_output=True,
-        events=events or None,
-    )
-    if sol.status == -1:
-        raise RuntimeError(f"solve_ivp failed on [{t0}, {t_end}]: {sol.message}")
-    which, t1 = None, t_end
-    for k, hits in enumerate(sol.t_events or ()):
-        if len(hits) and hits[0] < t1:
-            which, t1 = k, float(hits[0])
-    dense = sol.sol
-    return Segment(t0, t1, which, dense, nfev=sol.nfev, n_roots=int(which is not None))
+    solver = _SOLVERS[method](fun, t0, z0, t_end, rtol=rtol, atol=atol)
+    times, interpolants = [t0], []
+    seg = Segment(t0, t_end, None, None, triggers)
+    if triggers:
+        samples = np.empty((len(triggers), _CHECKS.size))
+        samples[:, -1] = _trigger_values(triggers, np.array([t0]), z0[:, None])[:, 0]
+    while solver.status == "running":
+        solver.step()
+        if solver.status == "failed":
+            raise RuntimeError(f"{method} failed on [{t0}, {t_end}] at t={solver.t}")
+        dense = solver.dense_output()
+        interpolants.append(dense)
+        if not triggers:
+            times.append(solver.t)
+            continue
+        t_old, t_new = solver.t_old, solver.t
+        step = t_old + (t_new - t_old) * _CHECKS
+        step[-1] = t_new
+        samples[:, 0] = samples[:, -1]
+        samples[:, 1:] = _trigger_values(triggers, step[1:], _at_checks(dense, step[1:]))
+        if samples[:, 0].max() >= 0.0:
+            seg.checks.append((step, samples.copy()))
+        windows = suspect_windows(samples)
+        found = None
+        if windows:
+            scan = CrossingScan(triggers, step, windows, samples, dense)
+            found = scan.first_crossing()
+            seg.nfev += scan.nfev
+            seg.n_roots += scan.n_roots
+            seg.n_maxima += scan.n_maxima
+        if found is not None:
+            (seg.t1, seg.which) = found
+            times.append(seg.t1)
+            break
+        times.append(t_new)
+    seg.evaluate = integrate.OdeSolution(times, interpolants)
+    seg.nfev += solver.nfev
+    return seg
 
 
 class LtiPropagator:
@@ -162,9 +224,10 @@ class LtiPropagator:
     dynamics : LtiDynamics
         The segment's matrix ``M`` (n, n) and offset ``b`` (n,).
     scan_step : float
-        Grid step, in seconds, on which trigger functions are scanned for a sign change before
-        brentq refines it. A trigger that rises above zero and falls back within one step is
-        missed, so choose it below the fastest time constant of the trigger function.
+        Longest window, in seconds, of the grid on which trigger functions are scanned; a
+        segment has four windows at least. The guarantee of `etcsim.engine.crossing` holds
+        where ``g''`` is resolved by the grid, so keep it below the fastest time constant of
+        the trigger function.
     """
 
     def __init__(self, dynamics: LtiDynamics, scan_step: float) -> None:
@@ -218,31 +281,22 @@ class LtiPropagator:
     def propagate(
         self, t0: float, z0: np.ndarray, t_end: float, triggers: Sequence[Trigger]
     ) -> Segment:
-        """Exact solution from `t0` to the first bracketed trigger crossing or `t_end`."""
+        """Exact solution from `t0` to the earliest suspect window, or `t_end` if there is none."""
         if t_end <= t0:
             return _constant(t0, z0)
         evaluate = self._evaluator(t0, z0.copy())
-        seg = Segment(t0, t_end, None, evaluate)
+        seg = Segment(t0, t_end, None, evaluate, triggers, t_plan=t_end)
         if not triggers:
             return seg
-        n_grid = max(2, math.ceil((t_end - t0) / self.scan_step) + 1)
-        grid = np.linspace(t0, t_end, n_grid)
-        states = evaluate(grid)
+        n_grid = max(_MIN_WINDOWS, math.ceil((t_end - t0) / self.scan_step)) + 1
+        grid = t0 + np.arange(n_grid) * ((t_end - t0) / (n_grid - 1))
+        grid[-1] = t_end
+        values = _trigger_values(triggers, grid, evaluate(grid))
         seg.nfev = n_grid
-        first, candidates = n_grid, []
-        for k, trig in enumerate(triggers):
-            values = np.asarray(trig.g(grid, states))
-            # A trigger already >= 0 at t0 was handled by the agent's restart test.
-            up = np.flatnonzero((values[:-1] < 0) & (values[1:] >= 0))
-            if up.size and up[0] <= first:
-                candidates = ([] if up[0] < first else candidates) + [(trig, k)]
-                first = up[0]
-        if candidates:
-            seg.t1 = float(grid[first])
-            seg.bracket = (
-                seg.t1,
-                float(grid[first + 1]),
-                [c[0] for c in candidates],
-                [c[1] for c in candidates],
-            )
+        if values[:, 0].max() >= 0.0:
+            seg.checks.append((grid, values))
+        windows = suspect_windows(values)
+        if windows:
+            seg.scan = CrossingScan(triggers, grid, windows, values, evaluate)
+            seg.t1 = seg.scan.next_start
         return seg

@@ -13,17 +13,24 @@ __all__ = ["MonitoringSpec", "SolverSpec"]
 class SolverSpec:
     """Numerical settings of the segment propagators and of the engine's time guards."""
 
-    rtol: float = param(1e-9, doc="relative tolerance of solve_ivp segments", gt=0.0)
-    atol: float = param(1e-11, doc="absolute tolerance of solve_ivp segments", gt=0.0)
+    rtol: float = param(1e-9, doc="relative tolerance of nonlinear (ODE) segments", gt=0.0)
+    atol: float = param(1e-11, doc="absolute tolerance of nonlinear (ODE) segments", gt=0.0)
     method: Literal["RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = param(
-        "RK45", doc="solve_ivp method of nonlinear segments"
+        "RK45", doc="scipy.integrate solver of nonlinear segments"
     )
     lookahead: float = param(1.0, doc="longest segment before the agent re-plans, in s", gt=0.0)
     lti_scan_step: float = param(
-        0.01, doc="grid step of the trigger scan on exact LTI segments, in s", gt=0.0
+        0.01,
+        doc="longest window of the trigger scan on exact LTI segments (four at least), in s",
+        gt=0.0,
     )
     trigger_tol: float = param(
         1e-9, doc="a trigger with g >= -trigger_tol at a restart instant fires", ge=0.0
+    )
+    invariant_tol: float = param(
+        1e-6,
+        doc="an exact trigger above this fraction of its threshold without firing is a violation",
+        ge=0.0,
     )
     time_tol: float = param(
         1e-12, doc="scheduling this far into the past is clamped to now, further raises", ge=0.0

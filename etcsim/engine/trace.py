@@ -38,6 +38,7 @@ class Trace:
         self._events: dict[str, list] = {name: [] for name in _EVENT_SCHEMA.names}
         self._signals: dict[int, list[tuple[np.ndarray, dict[str, np.ndarray]]]] = defaultdict(list)
         self.counters: dict[str, int] = defaultdict(int)
+        self.violations: list[tuple[float, int, str, float]] = []
 
     def _event(self, t, kind, agent, peer, msg: Message, reason=None) -> None:
         ev = self._events
@@ -65,6 +66,10 @@ class Trace:
     def stale(self, delivery: Delivery) -> None:
         """Log a delivered message that the receiver policy discarded as stale."""
         self._event(delivery.t_recv, "stale", delivery.dst, delivery.msg.src, delivery.msg, "stale")
+
+    def violation(self, agent: int, t: float, trigger: str, excess: float) -> None:
+        """Record a check point where an exact trigger exceeded its invariant tolerance."""
+        self.violations.append((float(t), agent, trigger, float(excess)))
 
     def sample(self, agent: int, t: np.ndarray, columns: dict[str, np.ndarray]) -> None:
         """Record signal columns (each shape (k,) or (k, d)) of `agent` at times `t` (k,)."""

@@ -13,10 +13,12 @@ HALF = Trigger("half", lambda t, z: (1.0 - z[0]) - 0.5)
 
 
 def _located(seg):
-    assert seg.needs_refine, "the LTI path first reports a bracket"
-    lo, hi = seg.t1, seg.bracket[1]
-    seg.refine()
-    assert lo <= seg.t1 <= hi and not seg.needs_refine
+    """Resolve the suspect windows of a lazy LTI segment as the agent does."""
+    assert seg.needs_refine, "the LTI path first reports a suspect window"
+    while seg.needs_refine:
+        lo = seg.t1
+        seg.refine()
+        assert seg.t1 >= lo
     return seg
 
 
