@@ -1,4 +1,4 @@
-"""Command-line interface: ``etcsim run | validate | design | sweep | plot | list``.
+"""Command-line interface: ``etcsim run | validate | design | info | sweep | plot | list``.
 
 Deliberate errors (`EtcsimError`) print one line and exit with status 2 for bad input
 (`ScenarioError`) and 1 otherwise; anything else is a bug and keeps its traceback.
@@ -68,6 +68,10 @@ def _parser() -> argparse.ArgumentParser:
     des = sub.add_parser("design", help="print the gain design and bounds of a scenario")
     des.add_argument("scenario")
     des.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
+    info = sub.add_parser("info", help="print the model's report: gain design or solvability")
+    info.add_argument("scenario")
+    info.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
+    info.add_argument("--json", action="store_true", help="print the report as JSON")
     sw = sub.add_parser("sweep", help="run a grid of overrides x seeds, then chart and tabulate")
     sw.add_argument("scenario")
     sw.add_argument(
@@ -84,7 +88,12 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=V1,V2,...",
         help="vary several keys together (same number of values)",
     )
-    sw.add_argument("--seeds", type=int, help="seeds per point (default: the sweep block's, or 1)")
+    sw.add_argument(
+        "--seeds",
+        metavar="N|SEEDS",
+        help="seeds per point: a count N spawned from the root seed, or the seeds as given, "
+        "e.g. 10,11,12 or range(10,20) (default: the sweep block's, or 1)",
+    )
     sw.add_argument("--seed", type=int, help="root seed of the sweep (default: the scenario's)")
     sw.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes")
     sw.add_argument(
@@ -97,7 +106,7 @@ def _parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plot", help="redraw the figures of a sweep folder")
     pl.add_argument("folder", type=Path)
     pl.add_argument("--x", help="column for the x axis (default: the model's error metric)")
-    pl.add_argument("--y", help="column for the y axis (default: broadcasts)")
+    pl.add_argument("--y", help="column for the y axis (default: the model's message metric)")
     pl.add_argument("--by", help="one curve per value of this column")
     sub.add_parser("list", help="list the shipped scenarios")
     return parser
@@ -180,10 +189,51 @@ def _cmd_design(args) -> int:
     return 0
 
 
+def _cmd_info(args) -> int:
+    import json
+
+    from etcsim.models import MODELS
+    from etcsim.scenario import load_scenario
+
+    path = _resolve(args.scenario)
+    scenario = load_scenario(path, args.overrides)
+    mechanism = MODELS[scenario.model]
+    if not hasattr(mechanism, "info"):
+        raise ScenarioError(
+            str(path), "model", f"expected a model with an info report, found {scenario.model!r}"
+        )
+    report = mechanism.info(scenario)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    width = max(map(len, report), default=0)
+    for key, value in report.items():
+        text = _info_text(value).replace("\n", "\n" + " " * (width + 2))
+        print(f"{key:<{width}}  {text}")
+    return 0
+
+
+def _info_text(value) -> str:
+    """One value of an info report: numbers to 6 digits, matrices as numpy prints them."""
+    import numpy as np
+
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, dict):
+        width = {k: 11 if isinstance(v, float) else 0 for k, v in value.items()}
+        return "  ".join(f"{k} {_info_text(v):>{width[k]}}" for k, v in value.items())
+    if isinstance(value, list):
+        with np.printoptions(precision=6, linewidth=100):
+            return str(np.array(value))
+    return str(value)
+
+
 def _cmd_sweep(args) -> int:
     from etcsim.models import MODELS
     from etcsim.scenario import apply_overrides, load_raw, parse_scenario
-    from etcsim.sweep.grid import from_arguments, parse_values, plan_points
+    from etcsim.sweep.grid import parse_seeds, plan_points, sweep_axes
     from etcsim.sweep.runner import run_sweep
 
     path = _resolve(args.scenario)
@@ -191,16 +241,15 @@ def _cmd_sweep(args) -> int:
     base = apply_overrides(load_raw(path), args.overrides)
     scenario = parse_scenario(base, file)
     block = scenario.sweep
-    axes = {}
-    for option in ("grid", "zip"):
-        given = getattr(block, option, None) or {}
-        axes[option] = {k: parse_values(v, (file, f"sweep.{option}.{k}")) for k, v in given.items()}
-        axes[option].update(from_arguments(getattr(args, option), file, option))
-    if not axes["grid"] and not axes["zip"]:
-        raise ScenarioError(file, "sweep", "expected --grid, --zip or a sweep: block, found none")
-    if args.seeds is not None and args.seeds < 1:
-        raise ScenarioError("<command line>", "--seeds", f"expected >= 1, found {args.seeds}")
-    seeds = args.seeds or (block.seeds if block else 1)
+    axes = sweep_axes(block, args.grid, args.zip, file)
+    if not axes["grid"] and not axes["zip"] and args.seeds is None and block is None:
+        raise ScenarioError(
+            file, "sweep", "expected --grid, --zip, --seeds or a sweep: block, found none"
+        )
+    if args.seeds is not None:
+        seeds = parse_seeds(args.seeds, ("<command line>", "--seeds"))
+    else:
+        seeds = parse_seeds(block.seeds, (file, "sweep.seeds")) if block else 1
     root = args.seed if args.seed is not None else scenario.seed
     points = plan_points(base, file, axes["grid"], axes["zip"], seeds, root)
     out = args.out or Path("runs") / f"{scenario.name}-sweep"
@@ -212,6 +261,7 @@ def _cmd_sweep(args) -> int:
         "seeds": seeds,
         "root_seed": root,
         "error_metric": MODELS[scenario.model].error_metric,
+        "message_metric": getattr(MODELS[scenario.model], "message_metric", "broadcasts"),
     }
     result = run_sweep(points, out, meta, workers=args.workers, dask=args.dask)
     print(
@@ -247,6 +297,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "run": _cmd_run,
         "validate": _cmd_validate,
         "design": _cmd_design,
+        "info": _cmd_info,
         "sweep": _cmd_sweep,
         "plot": _cmd_plot,
         "list": _cmd_list,

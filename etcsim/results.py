@@ -5,6 +5,7 @@ Layout (the contract later tools read)::
     DIR/scenario.resolved.yaml   the fully resolved scenario; ``etcsim run`` accepts it as is
     DIR/events.parquet           t, kind (broadcast/deliver/drop/stale), agent, peer, seq, ...
     DIR/signals.parquet          t, agent and the mechanism's signals on the output grid
+    DIR/records.parquet          t, agent, hook and the values that exist only at events
     DIR/summary.json             totals, per-agent counts and inter-event times, metrics
     DIR/figures/*.png            with --plot
 
@@ -41,11 +42,17 @@ def write_run(result: RunResult, out: Path, *, plot: bool = False) -> Path:
         (tmp / "scenario.resolved.yaml").write_text(dump_scenario(result.scenario))
         pq.write_table(result.events, tmp / "events.parquet")
         pq.write_table(result.signals, tmp / "signals.parquet")
+        pq.write_table(result.records, tmp / "records.parquet")
         if plot:
             figures = tmp / "figures"
             figures.mkdir()
             MODELS[result.scenario.model].figures(
-                result.scenario, result.topology, result.events, result.signals, figures
+                result.scenario,
+                result.topology,
+                result.events,
+                result.signals,
+                result.records,
+                figures,
             )
         (tmp / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
         _swap_into_place(tmp, out)

@@ -25,6 +25,7 @@ class RunResult:
     topology: Topology
     events: pa.Table
     signals: pa.Table
+    records: pa.Table
     summary: dict
     violations: tuple[tuple[float, int, str, float], ...] = ()
 
@@ -53,7 +54,7 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         progress,
     )
     trace = sim.run()
-    events, signals = trace.events_table(), trace.signals_table()
+    events, signals, records = trace.events_table(), trace.signals_table(), trace.records_table()
     reports = {b.agent: b.report() for b in behaviours if hasattr(b, "report")}
     totals, agents = event_summary(events, topology.n)
     totals["violations"] = len(trace.violations)
@@ -67,7 +68,8 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         "t_end": scenario.horizon,
         "totals": totals,
         "agents": agents,
-        "metrics": mechanism.metrics(scenario, topology, events, signals, reports),
+        "metrics": mechanism.metrics(scenario, topology, events, signals, records, reports),
         "solver": dict(sorted(trace.counters.items())),
     }
-    return RunResult(scenario, topology, events, signals, summary, tuple(trace.violations))
+    violations = tuple(trace.violations)
+    return RunResult(scenario, topology, events, signals, records, summary, violations)

@@ -10,7 +10,7 @@ import pytest
 
 from etcsim.analysis.metrics import broadcast_times
 from etcsim.engine import LtiDynamics, Outgoing, Reset, SeedTree, Simulation, SolverSpec, Trigger
-from etcsim.engine.behaviour import next_multiple
+from etcsim.engine.behaviour import TickGrid
 from etcsim.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -65,7 +65,7 @@ class Ticker:
     def next_tick(self, after):
         if self._tick_after is not None:
             return self._tick_after(after)
-        return next_multiple(after, self.period)
+        return TickGrid(self.period).next(after) if math.isfinite(self.period) else math.inf
 
     def on_tick(self, t, z):
         self.ticks += 1

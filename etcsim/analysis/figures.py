@@ -100,18 +100,50 @@ def plot_components(t: np.ndarray, x: np.ndarray, path: Path, title: str) -> Pat
     return save_figure(fig, path)
 
 
-def plot_errors(signals: pa.Table, n_agents: int, path: Path) -> Path:
-    """Per agent, ||e_i(t)|| against the threshold h_i(t) (thesis Fig. 2.7b)."""
+def saw_tooth(
+    signals: pa.Table, records: pa.Table, agent: int, name: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """An error signal of one agent through its values just before each reset.
+
+    Signals are sampled on the output grid and right-continuous at events, so they never show
+    the error reaching its threshold. The trigger hooks record the error just before the reset
+    (column `name` of the records, hook ``trigger``); each is inserted at its instant, followed
+    by the zero the replica reset leaves, so every tooth of the drawn curve touches the threshold.
+
+    Returns
+    -------
+    t, value : ndarray
+        The merged curve of agent `agent` (1-based), in time order.
+    """
+    t = signals.column("t").to_numpy()
+    mine = signals.column("agent").to_numpy() == agent
+    t, value = t[mine], signals.column(name).to_numpy()[mine]
+    if name in records.column_names:
+        hook = records.column("hook").to_numpy(zero_copy_only=False)
+        at = (records.column("agent").to_numpy() == agent) & (hook == "trigger")
+        t_k = records.column("t").to_numpy()[at]
+        peak = records.column(name).to_numpy()[at]
+        # (t_k, peak) before any grid sample at t_k (which is post-reset), then (t_k, 0).
+        t = np.concatenate([t, t_k, t_k])
+        value = np.concatenate([value, peak, np.zeros_like(peak)])
+        rank = np.concatenate([np.ones(mine.sum()), np.zeros(t_k.size), np.ones(t_k.size)])
+        order = np.lexsort((rank, t))
+        t, value = t[order], value[order]
+    return t, value
+
+
+def plot_errors(signals: pa.Table, records: pa.Table, n_agents: int, path: Path) -> Path:
+    """Per agent, ||e_i(t)|| against the threshold h_i(t) (thesis Fig. 2.7b), through the
+    error just before each broadcast (`saw_tooth`)."""
     fig, axes = plt.subplots(
         n_agents, 1, figsize=(7, 1.2 * n_agents + 0.8), sharex=True, squeeze=False
     )
     t = signals.column("t").to_numpy()
     agent = signals.column("agent").to_numpy()
-    e = signals.column("e_norm").to_numpy()
     h = signals.column("h").to_numpy()
     for i, ax in enumerate(axes[:, 0], start=1):
         mine = agent == i
-        ax.plot(t[mine], e[mine], linewidth=0.8, label="||e_i||")
+        ax.plot(*saw_tooth(signals, records, i, "e_norm"), linewidth=0.8, label="||e_i||")
         ax.plot(t[mine], h[mine], "--", linewidth=0.8, label="h_i")
         ax.set_ylabel(f"agent {i}")
     axes[0, 0].legend(fontsize="x-small")

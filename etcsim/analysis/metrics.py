@@ -87,24 +87,34 @@ def broadcast_times(events: pa.Table, n_agents: int) -> list[np.ndarray]:
 
 
 def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:
-    """Totals and per-agent counts: broadcasts sent, deliveries and drops at the receiver."""
+    """Totals and per-agent counts: broadcasts sent, deliveries and drops at the receiver.
+
+    When the broadcasts carry more than one message kind (``msg_kind``), totals and agents
+    also count ``broadcasts_<kind>`` for each kind, in sorted order after ``broadcasts``.
+    """
     kind = events.column("kind").to_numpy(zero_copy_only=False)
     agent = events.column("agent").to_numpy()
-    totals = {
+    msg_kind = events.column("msg_kind").to_numpy(zero_copy_only=False)
+    sent = kind == "broadcast"
+    kinds = sorted(set(msg_kind[sent]))
+    # A single kind adds no entries, so single-kind summaries keep their shape.
+    kinds = kinds if len(kinds) > 1 else []
+
+    def broadcasts(mask: np.ndarray) -> dict:
+        counts = {"broadcasts": int(np.sum(sent & mask))}
+        for k in kinds:
+            counts[f"broadcasts_{k}"] = int(np.sum(sent & mask & (msg_kind == k)))
+        return counts
+
+    totals = broadcasts(np.ones(len(kind), dtype=bool)) | {
         name: int(np.sum(kind == k))
-        for name, k in (
-            ("broadcasts", "broadcast"),
-            ("deliveries", "deliver"),
-            ("drops", "drop"),
-            ("stale", "stale"),
-        )
+        for name, k in (("deliveries", "deliver"), ("drops", "drop"), ("stale", "stale"))
     }
     agents = {}
     # Inter-event times: gaps between consecutive broadcasts; [t0, t_1] is not counted.
-    for i, sent in enumerate(broadcast_times(events, n_agents), start=1):
-        iet = np.diff(sent)
-        agents[str(i)] = {
-            "broadcasts": int(np.sum((kind == "broadcast") & (agent == i))),
+    for i, times in enumerate(broadcast_times(events, n_agents), start=1):
+        iet = np.diff(times)
+        agents[str(i)] = broadcasts(agent == i) | {
             "deliveries": int(np.sum((kind == "deliver") & (agent == i))),
             "drops": int(np.sum((kind == "drop") & (agent == i))),
             "iet_min": float(iet.min()) if iet.size else None,

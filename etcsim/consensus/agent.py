@@ -24,9 +24,8 @@ from etcsim.engine.behaviour import (
     LtiDynamics,
     Outgoing,
     Reset,
+    TickGrid,
     Trigger,
-    next_multiple,
-    on_grid,
 )
 from etcsim.engine.settings import MonitoringSpec
 from etcsim.triggers import state_error
@@ -101,6 +100,9 @@ class ConsensusAgent:
         self._slot = {j: slice((2 + k) * n, (3 + k) * n) for k, j in enumerate(self.senders)}
         self.zoh = monitoring.mode == "sampled" and monitoring.zoh_control
         self.Ts = monitoring.Ts
+        # Tick families: periodic broadcasts first, then ZOH control updates.
+        self._grids = [TickGrid(period)] if law == "periodic" else []
+        self._grids += [TickGrid(self.Ts)] if self.zoh else []
         n_state = (2 + len(self.senders)) * n
         self._u = slice(n_state, n_state + m) if self.zoh else None
         z0 = np.zeros(n_state + (m if self.zoh else 0))
@@ -198,12 +200,7 @@ class ConsensusAgent:
 
     def next_tick(self, after: float) -> float:
         """Periodic broadcasts and/or ZOH control updates."""
-        ticks = [math.inf]
-        if self.law == "periodic":
-            ticks.append(next_multiple(after, self.period))
-        if self.zoh:
-            ticks.append(next_multiple(after, self.Ts))
-        return min(ticks)
+        return min((grid.next(after) for grid in self._grids), default=math.inf)
 
     # --- jumps --------------------------------------------------------------------------------
 
@@ -213,18 +210,24 @@ class ConsensusAgent:
         return Reset(z, (Outgoing("state", z[: self.n].copy(), 64 * self.n),))
 
     def on_trigger(self, t: float, z: np.ndarray, name: str) -> Reset:
-        """Trigger (2.29) fired: record the interval for §6.5, broadcast, reset the replica."""
+        """Trigger (2.29) fired: record the interval for §6.5, broadcast, reset the replica.
+
+        The records keep ||e_i|| and h_i(t) just before the reset (the top of each saw-tooth).
+        """
+        h = float(self.threshold(t))
         if self.ubar_step > 0:
-            self.intervals.append((self._t_last, t, self._ubar, float(self.threshold(t))))
+            self.intervals.append((self._t_last, t, self._ubar, h))
         self._t_last, self._ubar = t, 0.0
-        return self._broadcast(z)
+        e = float(np.linalg.norm(self.state(z) - self.replica(z)))
+        reset = self._broadcast(z)
+        return Reset(reset.z, reset.outbox, {"e_norm": e, "h": h})
 
     def on_tick(self, t: float, z: np.ndarray) -> Reset:
         """Periodic broadcast and/or ZOH control update."""
         reset = Reset(z)
-        if self.law == "periodic" and on_grid(t, self.period):
+        if self.law == "periodic" and self._grids[0].contains(t):
             reset = self._broadcast(z)
-        if self.zoh and on_grid(t, self.Ts):
+        if self.zoh and self._grids[-1].contains(t):
             z = reset.z.copy()
             z[self._u] = self.control(z)
             reset = Reset(z, reset.outbox)

@@ -244,6 +244,10 @@ class _Consensus:
             return [("consensus.gains", str(exc).removeprefix("error: gain design: "))]
         return []
 
+    def has_positions(self, scenario) -> bool:
+        """Yes: an agent's state is its position (the continuous network sends no messages)."""
+        return True
+
     def model(self, p: ConsensusParams) -> AgentModel:
         """The agent model of the scenario."""
         return AgentModel.from_spec(p.A, p.B, p.f, p.lipschitz)
@@ -304,7 +308,11 @@ class _Consensus:
             "tau1_corrected": tau1,
         }
 
-    def metrics(self, scenario, topology, events, signals, reports) -> dict:
+    def info(self, scenario) -> dict:
+        """What ``etcsim info`` prints: the design report."""
+        return self.design_report(scenario)
+
+    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
         """xi norms, bounds r1/r2, error confinement, receiver mismatch, §6.5 bound ratio."""
         p = scenario.params
         etc = p.law in ("etc_a", "etc_b")
@@ -313,7 +321,7 @@ class _Consensus:
         out.update({k: report[k] for k in ("r1", "r2", "c", "a_L", "lmi_max_eig")})
         return out
 
-    def figures(self, scenario, topology, events, signals, folder):
+    def figures(self, scenario, topology, events, signals, records, folder):
         """Figs. 2.6 (states), 2.7 (raster, ||e_i|| against h_i) and 2.8 (||xi|| with r1, r2).
 
         For Fig. 2.8 the same scenario is also run with the other communication modes
@@ -326,7 +334,7 @@ class _Consensus:
             plot_raster(events, topology.n, scenario.horizon, folder / "broadcasts.png"),
         ]
         if "e_norm" in signals.column_names and "h" in signals.column_names:
-            paths.append(plot_errors(signals, topology.n, folder / "errors.png"))
+            paths.append(plot_errors(signals, records, topology.n, folder / "errors.png"))
         curves = {f"{scenario.params.law} (this run)": xi_norm(x, topology)}
         for law in ("continuous", "etc_a", "etc_b"):
             if law != scenario.params.law:

@@ -76,6 +76,10 @@ class _Rendezvous:
         n = len(scenario.params.initial_positions)
         return check_graphs(scenario, n, "rendezvous.initial_positions")
 
+    def has_positions(self, scenario) -> bool:
+        """Yes: an agent's state is its position (the continuous network sends no messages)."""
+        return True
+
     def behaviours(self, scenario, topology, topologies, seeds):
         """Consensus agents with c K = -k I and the ZOH estimator."""
         p = scenario.params
@@ -94,7 +98,7 @@ class _Rendezvous:
             record_estimates=scenario.output.estimates,
         )
 
-    def metrics(self, scenario, topology, events, signals, reports) -> dict:
+    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
         """disagreement_final (V of spec 02 §7), xi norms, confinement, §6.5 bound ratio."""
         p = scenario.params
         t, x = signal_matrix(signals, "x", topology.n)
@@ -110,7 +114,7 @@ class _Rendezvous:
         )
         return out
 
-    def figures(self, scenario, topology, events, signals, folder):
+    def figures(self, scenario, topology, events, signals, records, folder):
         """Trajectories, broadcast raster (Fig. 1.8b) and V(t) (Fig. 1.8a)."""
         t, x = signal_matrix(signals, "x", topology.n)
         return [

@@ -32,9 +32,8 @@ from etcsim.engine.behaviour import (
     LtiDynamics,
     Outgoing,
     Reset,
+    TickGrid,
     Trigger,
-    next_multiple,
-    on_grid,
 )
 
 __all__ = [
@@ -114,6 +113,7 @@ class _Etc:
         self.neighbours = [int(j) for j in neighbours]
         self.weights = np.asarray(weights, dtype=float)
         self.comm, self.threshold, self.compensation = comm, threshold, compensation
+        self._comm_grid = TickGrid(comm.period) if comm.mode == "periodic" else None
         self._hat = offset
         self._slot = {j: offset + 1 + k for k, j in enumerate(self.neighbours)}
         self.triggers = ()
@@ -151,8 +151,11 @@ class _Etc:
         return Reset(z, (Outgoing("gamma", np.array([z[self._gamma]]), 64),))
 
     def on_trigger(self, t, z, name) -> Reset:
-        """(3.34): broadcast gamma_i and reset the replica."""
-        return self._broadcast(z)
+        """(3.34): broadcast gamma_i and reset the replica; records |gamma_i - gammahat_i| and
+        eta_i(t) just before the reset (the top of each saw-tooth)."""
+        err = float(abs(z[self._gamma] - z[self._hat]))
+        reset = self._broadcast(z)
+        return Reset(reset.z, reset.outbox, {"gamma_err": err, "eta": float(self.threshold(t))})
 
     def on_message(self, t, z, msg) -> Reset:
         """(3.36): reset gammahat_ij, compensating the transport delay with the nominal model."""
@@ -172,10 +175,10 @@ class _Etc:
         return out
 
     def _comm_tick(self, after: float) -> float:
-        return next_multiple(after, self.comm.period) if self.comm.mode == "periodic" else math.inf
+        return self._comm_grid.next(after) if self._comm_grid is not None else math.inf
 
     def _periodic_due(self, t) -> bool:
-        return self.comm.mode == "periodic" and on_grid(t, self.comm.period)
+        return self._comm_grid is not None and self._comm_grid.contains(t)
 
 
 class CpfVehicle(_HeldInputs, _Etc):
@@ -184,7 +187,7 @@ class CpfVehicle(_HeldInputs, _Etc):
     def __init__(
         self, core: VehicleCore, pose0, gamma0_all, neighbours, weights, *, tick, etc: EtcSettings
     ) -> None:
-        self.core, self.tick_period = core, tick
+        self.core, self.ticks = core, TickGrid(tick)
         self._gamma = core_index("gamma")
         n_core = len(CORE)
         state = self._setup_etc(core.index, n_core, neighbours, weights, gamma0_all, etc)
@@ -204,13 +207,13 @@ class CpfVehicle(_HeldInputs, _Etc):
 
     def next_tick(self, after: float) -> float:
         """MPC ticks every delta, and periodic broadcasts."""
-        return min(next_multiple(after, self.tick_period), self._comm_tick(after))
+        return min(self.ticks.next(after), self._comm_tick(after))
 
     def on_tick(self, t, z) -> Reset:
         """Periodic broadcast if due, then Algorithm 3.1 steps 4-7 at MPC ticks."""
         reset = self._broadcast(z) if self._periodic_due(t) else Reset(z)
         z = reset.z
-        if on_grid(t, self.tick_period):
+        if self.ticks.contains(t):
             z = z.copy()
             z[: len(CORE)] = self.core.tick(t, z[: len(CORE)], self.estimates(z), self.weights)
             self._rebuild(z)
@@ -237,7 +240,7 @@ class CpfNetwork(_HeldInputs):
     triggers = ()
 
     def __init__(self, cores, poses, gamma0, adjacency, tick) -> None:
-        self.agent, self.cores, self.tick_period = 0, cores, tick
+        self.agent, self.cores, self.ticks = 0, cores, TickGrid(tick)
         self.adjacency = adjacency
         self.z0 = np.concatenate(
             [c.initial(*p, g) for c, p, g in zip(cores, poses, gamma0, strict=True)]
@@ -267,7 +270,7 @@ class CpfNetwork(_HeldInputs):
 
     def next_tick(self, after):
         """MPC ticks."""
-        return next_multiple(after, self.tick_period)
+        return self.ticks.next(after)
 
     def on_tick(self, t, z) -> Reset:
         """Every vehicle's tick with oracle neighbour parameters."""

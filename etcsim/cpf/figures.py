@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from etcsim.analysis.figures import plt, save_figure
+from etcsim.analysis.figures import plt, save_figure, saw_tooth
 from etcsim.analysis.metrics import scalar_matrix
 
 __all__ = ["draw"]
@@ -17,7 +17,7 @@ def _per_vehicle(ax, t, values, label):
     ax.grid(True, alpha=0.3)
 
 
-def draw(scenario, topology, signals, folder, paths) -> list:
+def draw(scenario, topology, signals, records, folder, paths) -> list:
     """All CPF figures but the broadcast raster; `paths` is None for the coordination model."""
     p = scenario.params
     n = topology.n
@@ -72,10 +72,10 @@ def draw(scenario, topology, signals, folder, paths) -> list:
 
     if "gamma_err" in signals.column_names:
         fig, axes = plt.subplots(n, 1, figsize=(7, 1.2 * n + 0.8), sharex=True, squeeze=False)
-        _, err = scalar_matrix(signals, "gamma_err", n)
         eta = scalar_matrix(signals, "eta", n)[1] if "eta" in signals.column_names else None
         for i, ax in enumerate(axes[:, 0]):
-            ax.plot(t, err[:, i], linewidth=0.8, label="|gamma - gammahat|")
+            curve = saw_tooth(signals, records, i + 1, "gamma_err")
+            ax.plot(*curve, linewidth=0.8, label="|gamma - gammahat|")
             if eta is not None:
                 ax.plot(t, eta[:, i], color="tab:orange", linewidth=1, label="eta")
             ax.set_ylabel(f"vehicle {i + 1}")

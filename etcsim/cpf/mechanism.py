@@ -155,6 +155,11 @@ def _margins(scenario) -> dict[str, float]:
     )
 
 
+def _holds(margin: float, tolerance: float) -> bool:
+    """Margin >= 0, up to the relative tolerance ``cpf.checks.tolerance``."""
+    return margin >= 0 or margin >= -tolerance * max(1.0, -margin)
+
+
 _CHECK_KEYS = {
     "C1.1": "cpf.v_d",
     "C1.2": "cpf.vehicles",
@@ -211,7 +216,7 @@ class _Cpf:
         if p.vehicles.u_min >= p.vehicles.u_max:
             return [("cpf.vehicles.u_max", f"expected u_max > u_min = {p.vehicles.u_min}")]
         for name, margin in _margins(scenario).items():
-            if margin < -p.checks.tolerance * max(1.0, abs(margin)):
+            if not _holds(margin, p.checks.tolerance):
                 key = _CHECK_KEYS[name.split()[0]]
                 message = f"expected condition {name} to hold, found it violated by {-margin:.3g}"
                 if p.checks.on_violation == "error":
@@ -219,9 +224,22 @@ class _Cpf:
                 log.warning("%s: %s", key, message)
         return []
 
-    def condition_report(self, scenario) -> dict[str, float]:
-        """Every margin of the solvability conditions (>= 0 holds)."""
-        return _margins(scenario)
+    def has_positions(self, scenario) -> bool:
+        """Vehicles have positions (their continuous network sends no messages); ideal path
+        following has none."""
+        return self.full
+
+    def sampling_period(self, scenario) -> float:
+        """Sampled monitoring checks the trigger once per MPC tick (Algorithm 3.1)."""
+        return scenario.params.tick
+
+    def info(self, scenario) -> dict[str, dict]:
+        """The solvability checks of spec 03 §2: each condition's margin and whether it holds."""
+        tolerance = scenario.params.checks.tolerance
+        return {
+            name: {"margin": margin, "holds": _holds(margin, tolerance)}
+            for name, margin in _margins(scenario).items()
+        }
 
     def behaviours(self, scenario, topology, topologies, seeds):
         """Vehicles (or coordination agents), each with its own solver built here, in the worker."""
@@ -267,7 +285,7 @@ class _Cpf:
             for i, core in enumerate(cores)
         ]
 
-    def metrics(self, scenario, topology, events, signals, reports) -> dict:
+    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
         """Coordination, estimation, input and MPC metrics (spec 03 §8.2 outputs)."""
         p = scenario.params
         speed = desired_speed(scenario)
@@ -298,11 +316,11 @@ class _Cpf:
             out.update(_mpc_metrics(signals, topology, reports))
         return out
 
-    def figures(self, scenario, topology, events, signals, folder):
+    def figures(self, scenario, topology, events, signals, records, folder):
         """Trajectories, inputs, V, gammas, broadcasts and estimation errors (spec 03 §7.5)."""
         p = scenario.params
         paths = build_paths(p.paths) if self.full else None
-        out = figures.draw(scenario, topology, signals, folder, paths)
+        out = figures.draw(scenario, topology, signals, records, folder, paths)
         out.append(plot_raster(events, topology.n, scenario.horizon, folder / "broadcasts.png"))
         return out
 

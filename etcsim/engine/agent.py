@@ -7,10 +7,15 @@ restart there.
 
 Same-instant order, imposed by the engine through simpy event priorities (simpy alone orders
 ties by scheduling order): topology changes, then deliveries, then the agents' own triggers,
-then ticks, then plain re-plans; within each class, by agent id. At every restart the agent
-applies, in this order, the deliveries that have arrived (by arrival order), then every trigger
-whose function is already ``>= -trigger_tol`` (a crossing detector misses one satisfied at the
-segment start, spec 02 §4.6), then a due tick, re-testing the triggers after each reset.
+then ticks, then late ticks, then plain re-plans; within each class, by agent id. At every
+restart the agent applies, in this order, the deliveries that have arrived (by arrival order),
+then every trigger whose function is already ``>= -trigger_tol`` (a crossing detector misses one
+satisfied at the segment start, spec 02 §4.6), then a due tick, re-testing the triggers after
+each reset. A late tick runs only when the agent wakes in the late-tick class, so after every
+delivery and every tick of its instant (behaviour rule 10).
+
+The receiver's stale policy ``apply_newest`` keeps the newest sequence number per sender and
+message kind: a newer message of one kind never makes an older one of another kind stale.
 
 The agent keeps exactly one pending wake-up event (its *gate*) and never a pending store ``get``,
 so no request can swallow a message (style C11). A planned wake-up that an arrival overtook
@@ -24,7 +29,7 @@ import math
 import numpy as np
 import simpy
 
-from etcsim.engine.behaviour import Behaviour, Reset, next_multiple
+from etcsim.engine.behaviour import Behaviour, Reset, TickGrid
 from etcsim.engine.channel import Delivery
 from etcsim.engine.integrate import LtiPropagator, Segment, propagate_ode
 from etcsim.errors import SchedulingError, ZenoError
@@ -35,7 +40,7 @@ __all__ = ["HybridAgent", "Priority", "Wake"]
 class Priority:
     """Classes of same-instant events, lowest first; `of` adds the agent id as tie-break."""
 
-    TOPOLOGY, DELIVERY, TRIGGER, TICK, REPLAN, END = range(1, 7)
+    TOPOLOGY, DELIVERY, TRIGGER, TICK, LATE_TICK, REPLAN, END = range(1, 8)
     _SPAN = 1 << 24
 
     @classmethod
@@ -79,21 +84,32 @@ class HybridAgent:
         self._gate: Wake | None = None
         self._alarm: Wake | None = None
         self._alarm_priority = 0
+        self._alarm_klass = Priority.REPLAN
         self._seg: Segment | None = None
         self._z = np.array(behaviour.z0, dtype=float)
-        self._last_seq: dict[int, int] = {}
+        self._last_seq: dict[tuple[int, str], int] = {}
         self._fired: dict[int, tuple[float, int]] = {}
         triggers = behaviour.triggers
         self._exact = [k for k, tr in enumerate(triggers) if tr.mode == "exact"]
         self._sampled = [k for k, tr in enumerate(triggers) if tr.mode == "sampled"]
         t0 = sim.env.now
-        self._next_sample = {k: next_multiple(t0, triggers[k].period) for k in self._sampled}
+        self._sample_grid = {k: TickGrid(triggers[k].period) for k in self._sampled}
+        self._next_sample = {k: grid.next(t0) for k, grid in self._sample_grid.items()}
         self._next_tick = behaviour.next_tick(t0)
+        self._late: TickGrid | None = getattr(behaviour, "late_ticks", None)
+        self._next_late = self._late.first(t0) if self._late is not None else math.inf
         self._observe = getattr(behaviour, "observe", None)
         self._lti_key = None
         self._lti: LtiPropagator | None = None
 
     # --- called by the simulation ---------------------------------------------------------
+
+    def start(self) -> None:
+        """Behaviour rule 9: the optional start hook, before any agent plans."""
+        on_start = getattr(self.behaviour, "on_start", None)
+        if on_start is not None:
+            t0 = self.sim.env.now
+            self._z = self._apply(t0, on_start(t0, self._z.copy()), "start")
 
     def state_at(self, t: float) -> np.ndarray:
         """The local state at `t` (within the current segment)."""
@@ -127,9 +143,9 @@ class HybridAgent:
     def run(self):
         """The simpy process generator."""
         env, sim = self.sim.env, self.sim
-        t, z, forced = env.now, self._z, None
+        t, z, forced, late = env.now, self._z, None, False
         while True:
-            z = self._restart(t, z, forced)
+            z = self._restart(t, z, forced, late)
             self._z, self._seg = z, None
             if t >= sim.t_end - sim.solver.time_tol:
                 self._record_point(t, z)
@@ -150,6 +166,7 @@ class HybridAgent:
             forced = None
             if planned is not None and seg.which is not None:
                 forced = self._exact[seg.which]
+            late = planned is not None and self._alarm_klass == Priority.LATE_TICK
             if seg.checks:
                 self._check_invariant(seg, t_new)
             if self._observe is not None:
@@ -162,13 +179,16 @@ class HybridAgent:
         alarm = Wake(self.sim.env)
         alarm.callbacks.append(self._on_alarm)
         self._alarm = alarm
+        self._alarm_klass = klass
         self._alarm_priority = Priority.of(klass, self.index)
         alarm.fire(self._alarm_priority, self.sim.delay_until(t_wake, self.index), value=t_wake)
 
     def _plan(self, t: float, z: np.ndarray) -> tuple[Segment, int]:
         sim, b = self.sim, self.behaviour
         t_sample = min(self._next_sample.values(), default=math.inf)
-        t_stop = min(sim.t_end, t + sim.solver.lookahead, self._next_tick, t_sample)
+        t_stop = min(
+            sim.t_end, t + sim.solver.lookahead, self._next_tick, t_sample, self._next_late
+        )
         exact = [b.triggers[k] for k in self._exact]
         lti = b.lti()
         if lti is not None:
@@ -178,7 +198,15 @@ class HybridAgent:
         else:
             s = sim.solver
             seg = propagate_ode(
-                b.derivative, t, z, t_stop, exact, rtol=s.rtol, atol=s.atol, method=s.method
+                b.derivative,
+                t,
+                z,
+                t_stop,
+                exact,
+                rtol=s.rtol,
+                atol=s.atol,
+                method=s.method,
+                max_step=s.max_step or math.inf,
             )
         counters = sim.trace.counters
         counters["segments"] += 1
@@ -195,6 +223,8 @@ class HybridAgent:
             return Priority.TRIGGER
         if seg.t1 in (self._next_tick, min(self._next_sample.values(), default=math.inf)):
             return Priority.TICK
+        if seg.t1 == self._next_late:
+            return Priority.LATE_TICK
         return Priority.REPLAN
 
     def _refine(self, seg: Segment) -> None:
@@ -213,19 +243,19 @@ class HybridAgent:
 
     # --- restart: deliveries, triggers, ticks at one instant --------------------------------
 
-    def _restart(self, t: float, z: np.ndarray, forced: int | None) -> np.ndarray:
+    def _restart(self, t: float, z: np.ndarray, forced: int | None, late: bool) -> np.ndarray:
         b, tol = self.behaviour, self.sim.solver.time_tol
         for item in self.inbox:
             if isinstance(item, Delivery):
                 if not self._accept(item):
                     continue
-                z = self._apply(t, b.on_message(t, z, item.msg))
+                z = self._apply(t, b.on_message(t, z, item.msg), "message")
             else:
-                z = self._apply(t, b.on_topology(t, z, item))
+                z = self._apply(t, b.on_topology(t, z, item), "topology")
         self.inbox.clear()
         due = [k for k in self._sampled if self._next_sample[k] <= t + tol]
         for k in due:
-            self._next_sample[k] = next_multiple(t, b.triggers[k].period)
+            self._next_sample[k] = self._sample_grid[k].next(t)
         while True:
             z, forced, due = self._fire_triggers(t, z, forced, due)
             if self._next_tick <= t + tol:
@@ -235,7 +265,11 @@ class HybridAgent:
                         f"agent {self.index + 1}: next tick at t={self._next_tick!r} s "
                         f"is not after now={t!r} s"
                     )
-                z = self._apply(t, b.on_tick(t, z))
+                z = self._apply(t, b.on_tick(t, z), "tick")
+                continue
+            if late:
+                late, self._next_late = False, self._late.next(t)
+                z = self._apply(t, b.on_late_tick(t, z), "late_tick")
                 continue
             return z
 
@@ -259,7 +293,7 @@ class HybridAgent:
             if fire is None:
                 return z, None, []
             self._count_firing(t, z, fire)
-            z = self._apply(t, b.on_trigger(t, z, b.triggers[fire].name))
+            z = self._apply(t, b.on_trigger(t, z, b.triggers[fire].name), "trigger")
 
     def _count_firing(self, t: float, z: np.ndarray, k: int) -> None:
         solver = self.sim.solver
@@ -272,14 +306,17 @@ class HybridAgent:
 
     def _accept(self, delivery: Delivery) -> bool:
         msg = delivery.msg
-        last = self._last_seq.get(msg.src, 0)
+        key = (msg.src, msg.kind)
+        last = self._last_seq.get(key, 0)
         if self.sim.channel.spec.policy == "apply_newest" and msg.seq <= last:
             self.sim.trace.stale(delivery)
             return False
-        self._last_seq[msg.src] = max(last, msg.seq)
+        self._last_seq[key] = max(last, msg.seq)
         return True
 
-    def _apply(self, t: float, reset: Reset) -> np.ndarray:
+    def _apply(self, t: float, reset: Reset, hook: str) -> np.ndarray:
+        if reset.record:
+            self.sim.trace.record(self.index, t, hook, reset.record)
         for out in reset.outbox:
             self.sim.broadcast(self.index, t, out)
         return np.asarray(reset.z, dtype=float)

@@ -26,6 +26,20 @@ Rules a behaviour follows:
 8. Optional: ``observe(seg, t0, t1)`` is called with each finished segment and the span it was
    used for, before the restart at ``t1`` (for statistics along the dense solution, such as the
    sup of an input); ``report()`` returns a JSON-able dict of what it gathered, after the run.
+9. Optional: ``on_start(t0, z0)`` is called once at the start, for every agent in agent order
+   before any agent plans; its broadcasts go out at ``t0`` and are counted like any other.
+10. Optional late ticks: a `TickGrid` attribute ``late_ticks`` and ``on_late_tick(t, z)``. A late
+    tick runs after every delivery and every ordinary tick of its instant (a priority class of
+    its own, see `etcsim.engine.agent.Priority`), for a fusion step "at t_k, after all that
+    arrived at t_k"; its first instant may be ``t0`` itself, after the start hooks' broadcasts
+    with no delay have been delivered.
+11. ``derivative``, the trigger functions and ``sample`` may read attributes that change only
+    inside hooks (gains, held inputs, a filter's matrices): the state ``z`` holds only what
+    evolves continuously. Large matrices must not be integrated entries of ``z``; with an
+    implicit method such as LSODA they multiply the cost of every segment.
+12. ``sample`` of a segment runs before the hooks at its end: signals on the output grid are
+    right-continuous, a grid instant that is also an event instant shows the values after
+    the hooks. Values just before a reset go into the hook's ``Reset.record``.
 """
 
 from __future__ import annotations
@@ -42,9 +56,8 @@ __all__ = [
     "LtiDynamics",
     "Outgoing",
     "Reset",
+    "TickGrid",
     "Trigger",
-    "next_multiple",
-    "on_grid",
 ]
 
 TriggerFunction = Callable[[float | np.ndarray, np.ndarray], np.ndarray]
@@ -83,19 +96,40 @@ class Trigger:
 
 @dataclass(frozen=True, slots=True)
 class Outgoing:
-    """A message a behaviour asks the engine to broadcast to all its out-neighbours."""
+    """A message a behaviour asks the engine to send.
+
+    Parameters
+    ----------
+    kind : str
+        Message kind; the receiver's stale policy keeps the newest per sender and kind.
+    payload : ndarray
+        The content.
+    size_bits : int
+        Size on the channel, in bits.
+    to : tuple of int, optional
+        0-based receivers, a subset of the sender's out-neighbours (an address that is not one
+        is an engine error); None sends to every out-neighbour. Either way the send is one
+        ``broadcast`` event.
+    """
 
     kind: str
     payload: np.ndarray
     size_bits: int
+    to: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True, slots=True)
 class Reset:
-    """What a hook returns: the state just after the discontinuity and the messages to send."""
+    """What a hook returns: the state just after the discontinuity and the messages to send.
+
+    ``record`` maps names to values that exist only at this event (a trigger statistic, an
+    innovation, the error norm just before a reset): scalars or 1-D arrays, collected with the
+    instant, the agent and the hook into the run's records table (``records.parquet``).
+    """
 
     z: np.ndarray
     outbox: tuple[Outgoing, ...] = field(default=())
+    record: Mapping[str, float | np.ndarray] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -132,18 +166,55 @@ class Behaviour(Protocol):
     def position(self, z: np.ndarray) -> np.ndarray | None: ...
 
 
-def on_grid(t: float, period: float) -> bool:
-    """Whether `t` is one of the instants k * period (to a relative 1e-6 of the period).
+@dataclass(frozen=True, slots=True)
+class TickGrid:
+    """The instants ``offset + k * period``, k = 0, 1, 2, ..., with an absolute tolerance.
 
-    A behaviour with several tick families (say MPC ticks and periodic broadcasts) uses it in
-    ``on_tick`` to tell which of them is due.
+    A behaviour with several tick families (MPC ticks and periodic broadcasts, say) answers
+    `next_tick` with the earliest of their `next` and tells in ``on_tick`` which of them are due
+    with `contains`.
+
+    Parameters
+    ----------
+    period : float
+        Spacing, in seconds; ``math.inf`` for a grid with the single instant `offset`.
+    offset : float
+        The first instant, in seconds.
+    tol : float
+        Two instants closer than this are one, in seconds.
     """
-    return abs(t / period - round(t / period)) < 1e-6
 
+    period: float
+    offset: float = 0.0
+    tol: float = 1e-9
 
-def next_multiple(after: float, period: float) -> float:
-    """First instant k * period (k integer >= 1) strictly after `after`, without drift."""
-    if not math.isfinite(period):
-        return math.inf
-    k = math.floor(after / period + 1e-9) + 1
-    return max(k, 1) * period
+    def __post_init__(self) -> None:
+        if not self.period > 0:
+            raise ValueError(f"tick grid period must be positive, found {self.period!r}")
+
+    def _at(self, k: int) -> float:
+        return self.offset + k * self.period if k else self.offset
+
+    def next(self, after: float) -> float:
+        """The first instant strictly after `after` (beyond `tol`), without drift."""
+        return self.first(after + 2 * self.tol)
+
+    def first(self, at_or_after: float) -> float:
+        """The first instant at `at_or_after` (within `tol`) or later."""
+        if at_or_after <= self.offset + self.tol:
+            return self.offset
+        if not math.isfinite(self.period):
+            return math.inf
+        k = math.ceil((at_or_after - self.tol - self.offset) / self.period)
+        while self._at(k) < at_or_after - self.tol:
+            k += 1
+        while k > 0 and self._at(k - 1) >= at_or_after - self.tol:
+            k -= 1
+        return self._at(k)
+
+    def contains(self, t: float) -> bool:
+        """Whether `t` is an instant of the grid, within `tol`."""
+        if not math.isfinite(self.period):
+            return abs(t - self.offset) <= self.tol
+        k = max(round((t - self.offset) / self.period), 0)
+        return abs(t - self._at(k)) <= self.tol

@@ -240,7 +240,8 @@ class ChannelSpec:
     links: tuple[LinkSpec, ...] = param((), doc="per-link overrides")
     policy: Literal["apply_newest", "apply_all"] = param(
         "apply_newest",
-        doc="receiver policy: drop messages older (by sender seq) than the newest applied, "
+        doc="receiver policy: drop messages older (by sender seq) than the newest applied "
+        "of their sender and kind, "
         "or apply every message in arrival order",
     )
 

@@ -156,6 +156,7 @@ def propagate_ode(
     rtol: float,
     atol: float,
     method: str = "RK45",
+    max_step: float = math.inf,
 ) -> Segment:
     """Integrate ``dz/dt = fun(t, z)`` from `t0` to the first trigger crossing or `t_end`.
 
@@ -173,10 +174,12 @@ def propagate_ode(
         Solver tolerances; they bound the error of the located event times.
     method : str
         A `scipy.integrate` solver: RK45, RK23, DOP853, Radau, BDF or LSODA.
+    max_step : float
+        Longest solver step, in seconds.
     """
     if t_end <= t0:
         return _constant(t0, z0)
-    solver = _SOLVERS[method](fun, t0, z0, t_end, rtol=rtol, atol=atol)
+    solver = _SOLVERS[method](fun, t0, z0, t_end, rtol=rtol, atol=atol, max_step=max_step)
     times, interpolants = [t0], []
     seg = Segment(t0, t_end, None, None, triggers)
     if triggers:

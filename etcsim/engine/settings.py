@@ -18,6 +18,9 @@ class SolverSpec:
     method: Literal["RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = param(
         "RK45", doc="scipy.integrate solver of nonlinear segments"
     )
+    max_step: float | None = param(
+        None, doc="longest solver step of nonlinear segments, in s (none: no limit)", gt=0.0
+    )
     lookahead: float = param(1.0, doc="longest segment before the agent re-plans, in s", gt=0.0)
     lti_scan_step: float = param(
         0.01,
@@ -46,7 +49,11 @@ class MonitoringSpec:
     """How triggers are monitored: exactly (M1) or every Ts seconds (M2, spec 02 §4.6)."""
 
     mode: Literal["exact", "sampled"] = param("exact", doc="exact (root finding) or sampled")
-    Ts: float = param(1e-3, doc="sampling period of sampled monitoring, in s", gt=0.0)
+    Ts: float = param(
+        1e-3,
+        doc="sampling period of sampled monitoring, in s (cpf and coordination: cpf.tick)",
+        gt=0.0,
+    )
     zoh_control: bool = param(
         False, doc="in sampled mode, also update the control only every Ts and hold it"
     )

@@ -25,7 +25,7 @@ class SeedTree:
     on how many others were drawn before it.
     """
 
-    CHANNEL, AGENT, TOPOLOGY = 0, 1, 2
+    CHANNEL, AGENT, TOPOLOGY, SENSOR = 0, 1, 2, 3
 
     def __init__(self, seed: int) -> None:
         self.seed = seed
@@ -38,6 +38,13 @@ class SeedTree:
     def agent_rng(self, agent: int) -> np.random.Generator:
         """The random generator of `agent` (0-based)."""
         return np.random.default_rng(self.sequence(self.AGENT, agent))
+
+    def sensor_rng(self, agent: int, *key: int) -> np.random.Generator:
+        """The generator of one sensor of `agent` (0-based), addressed by `key`.
+
+        One stream per agent and sensor: adding a sensor never shifts another's noise.
+        """
+        return np.random.default_rng(self.sequence(self.SENSOR, agent, *key))
 
 
 class Simulation:
@@ -104,13 +111,22 @@ class Simulation:
         return max(dt, 0.0)
 
     def broadcast(self, src: int, t: float, out: Outgoing) -> Message:
-        """Send `out` from agent `src` at `t` to its current out-neighbours."""
+        """Send `out` from agent `src` at `t` to its out-neighbours, or to those it addresses."""
+        receivers = self.topology.out_neighbours(src)
+        if out.to is not None:
+            stray = sorted(set(out.to) - set(receivers.tolist()))
+            if stray:
+                raise SchedulingError(
+                    f"agent {src + 1} addressed '{out.kind}' at t={t!r} s to "
+                    f"{', '.join(str(j + 1) for j in stray)}, not among its out-neighbours "
+                    f"{[int(j) + 1 for j in receivers]}"
+                )
+            receivers = receivers[np.isin(receivers, list(out.to))]
         self._seq[src] += 1
         payload = np.array(out.payload, dtype=float)
         payload.flags.writeable = False
         msg = Message(src, self._seq[src], float(t), out.kind, payload, out.size_bits)
         self.trace.broadcast(msg)
-        receivers = self.topology.out_neighbours(src)
         distances = [self._distance(src, int(dst), t) for dst in receivers]
         for outcome in self.channel.transmit(msg, receivers.tolist(), distances):
             if isinstance(outcome, Drop):
@@ -147,6 +163,8 @@ class Simulation:
 
     def run(self) -> Trace:
         """Run to the horizon and return the trace."""
+        for _, agent in sorted(self.agents.items()):
+            agent.start()
         for agent in self.agents.values():
             self.env.process(agent.run())
         if self._topology_events:

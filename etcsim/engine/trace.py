@@ -7,6 +7,7 @@ thesis; ``peer`` is null where an event has none (a broadcast).
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Mapping
 
 import numpy as np
 import pyarrow as pa
@@ -39,6 +40,7 @@ class Trace:
         self._signals: dict[int, list[tuple[np.ndarray, dict[str, np.ndarray]]]] = defaultdict(list)
         self.counters: dict[str, int] = defaultdict(int)
         self.violations: list[tuple[float, int, str, float]] = []
+        self._records: list[tuple[float, int, str, Mapping[str, float | np.ndarray]]] = []
 
     def _event(self, t, kind, agent, peer, msg: Message, reason=None) -> None:
         ev = self._events
@@ -71,6 +73,10 @@ class Trace:
         """Record a check point where an exact trigger exceeded its invariant tolerance."""
         self.violations.append((float(t), agent, trigger, float(excess)))
 
+    def record(self, agent: int, t: float, hook: str, values) -> None:
+        """Keep the per-event values a hook returned in its ``Reset.record``."""
+        self._records.append((float(t), agent, hook, values))
+
     def sample(self, agent: int, t: np.ndarray, columns: dict[str, np.ndarray]) -> None:
         """Record signal columns (each shape (k,) or (k, d)) of `agent` at times `t` (k,)."""
         if len(t):
@@ -79,6 +85,25 @@ class Trace:
     def events_table(self) -> pa.Table:
         """The event log, in the order events happened."""
         return pa.table(self._events, schema=_EVENT_SCHEMA)
+
+    def records_table(self) -> pa.Table:
+        """Per-event records in the order they happened: t, agent, hook and the named values.
+
+        A vector value becomes columns ``name_1 .. name_d``; a value some records lack is NaN.
+        """
+        rows = [
+            {name: v for key, value in values.items() for name, v in _flatten(key, value)}
+            for _, _, _, values in self._records
+        ]
+        names = list(dict.fromkeys(name for row in rows for name in row))
+        data = {
+            "t": pa.array([r[0] for r in self._records], pa.float64()),
+            "agent": pa.array([r[1] + 1 for r in self._records], pa.int32()),
+            "hook": pa.array([r[2] for r in self._records], pa.string()),
+        }
+        for name in names:
+            data[name] = pa.array([row.get(name, np.nan) for row in rows], pa.float64())
+        return pa.table(data)
 
     def signals_table(self) -> pa.Table:
         """Signals on the output grid, one row per (t, agent), sorted by t then agent.
@@ -112,3 +137,11 @@ class Trace:
             offset += k
         order = np.lexsort((data["agent"], data["t"]))
         return pa.table({name: values[order] for name, values in data.items()})
+
+
+def _flatten(name: str, value) -> list[tuple[str, float]]:
+    """A record value as (column, float) pairs: a scalar as is, a vector as name_1 .. name_d."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return [(name, float(arr))]
+    return [(f"{name}_{d + 1}", float(v)) for d, v in enumerate(arr.ravel())]

@@ -135,9 +135,38 @@ def parse_scenario(data: dict, file: str) -> Scenario:
     scenario = build(Scenario, data, file)
     params = build(mechanism.Params, section, file, key)
     scenario = dataclasses.replace(scenario, params=params)
-    for key, message in mechanism.check(scenario):
+    scenario = _model_sampling_period(scenario, mechanism, data.get("monitoring"))
+    for key, message in [*_positions_check(scenario, mechanism), *mechanism.check(scenario)]:
         raise ScenarioError(file, key, message)
     return scenario
+
+
+def _model_sampling_period(scenario: Scenario, mechanism, given: Any) -> Scenario:
+    """Sampled monitoring without an explicit ``monitoring.Ts`` takes the model's period."""
+    monitoring = scenario.monitoring
+    explicit = isinstance(given, dict) and "Ts" in given
+    if monitoring.mode != "sampled" or explicit or not hasattr(mechanism, "sampling_period"):
+        return scenario
+    period = mechanism.sampling_period(scenario)
+    return dataclasses.replace(scenario, monitoring=dataclasses.replace(monitoring, Ts=period))
+
+
+def _positions_check(scenario: Scenario, mechanism) -> list[tuple[str, str]]:
+    """A ``distance`` delay model needs agents that report positions."""
+    if mechanism.has_positions(scenario):
+        return []
+    channel = scenario.channel
+    delays = [("channel.delay", channel.delay)]
+    delays += [(f"channel.links.{k}.delay", ln.delay) for k, ln in enumerate(channel.links)]
+    return [
+        (
+            key,
+            f"expected a delay model without positions (the {scenario.model} model's "
+            "agents have none), found model distance",
+        )
+        for key, delay in delays
+        if delay is not None and delay.model == "distance"
+    ]
 
 
 def load_scenario(

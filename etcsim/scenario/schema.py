@@ -35,7 +35,12 @@ class SweepSpec:
 
     grid: dict | None = param(None, doc="KEY: values; the cartesian product of all keys")
     zip: dict | None = param(None, doc="KEY: values; varied together, all the same length")
-    seeds: int = param(1, doc="seeds per point, spawned from the scenario's seed", ge=1)
+    seeds: int | tuple[int, ...] | str = param(
+        1,
+        doc="seeds per point: a count spawned from the scenario's seed, or the seeds (a list, "
+        "comma-separated integers or range(start, stop))",
+        ge=1,
+    )
 
 
 @config

@@ -1,7 +1,8 @@
 """Sweep figures: messages against error, and inter-event-time histograms per threshold.
 
 Both are drawn from the sweep folder alone (``summary.parquet``, ``sweep.json`` and the points'
-``events.parquet``), so ``etcsim plot DIR`` can redraw them with other axes.
+``events.parquet``), so ``etcsim plot DIR`` can redraw them with other axes. Where the
+broadcasts carry several message kinds, each histogram panel shows one histogram per kind.
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ def draw_sweep(out: Path, x: str | None = None, y: str | None = None, by: str | 
     Parameters
     ----------
     x, y : str, optional
-        Columns of ``summary.parquet`` for the axes; default the model's error metric and the
-        total broadcasts.
+        Columns of ``summary.parquet`` for the axes; default the model's ``error_metric`` and
+        its ``message_metric`` (total broadcasts unless the model names another column).
     by : str, optional
         One curve per value of this column; default the second swept key, if any.
 
@@ -52,7 +53,8 @@ def draw_sweep(out: Path, x: str | None = None, y: str | None = None, by: str | 
     table = pq.read_table(out / "summary.parquet")
     keys = meta["keys"]
     x = x or meta["error_metric"]
-    y = y or "broadcasts"
+    # Sweep folders written before message_metric existed have none.
+    y = y or meta.get("message_metric", "broadcasts")
     by = by if by is not None else (keys[1] if len(keys) > 1 else None)
     along = next((k for k in keys if k != by), None)
     for option, column in (("--x", x), ("--y", y), ("--by", by)):
@@ -100,27 +102,35 @@ def draw_sweep(out: Path, x: str | None = None, y: str | None = None, by: str | 
 
 
 def _iet_histograms(out: Path, rows: list[dict], key: str) -> Path:
+    """Inter-event times per value of `key`: gaps between one agent's broadcasts of one kind."""
     values = sorted({r[key] for r in rows}, key=lambda v: (isinstance(v, str), v))
+    iets = {v: {} for v in values}
+    for r in rows:
+        events = pq.read_table(out / "points" / r["point"] / "events.parquet")
+        sent = events.filter(pc.equal(events.column("kind"), "broadcast"))
+        t = sent.column("t").to_numpy()
+        agent = sent.column("agent").to_numpy()
+        msg_kind = sent.column("msg_kind").to_numpy(zero_copy_only=False)
+        for k in np.unique(msg_kind):
+            for a in np.unique(agent):
+                gaps = np.diff(np.sort(t[(agent == a) & (msg_kind == k)]))
+                iets[r[key]].setdefault(str(k), []).append(gaps)
+    kinds = sorted({k for by_kind in iets.values() for k in by_kind})
+    several = len(kinds) > 1
     cols = min(4, len(values))
     nrows = math.ceil(len(values) / cols)
     fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.6 * nrows), squeeze=False)
     for ax, v in zip(axes.ravel(), values, strict=False):
-        iets = []
-        for r in rows:
-            if r[key] != v:
-                continue
-            events = pq.read_table(out / "points" / r["point"] / "events.parquet")
-            sent = events.filter(pc.equal(events.column("kind"), "broadcast"))
-            t = sent.column("t").to_numpy()
-            agent = sent.column("agent").to_numpy()
-            for a in np.unique(agent):
-                iets.append(np.diff(np.sort(t[agent == a])))
-        iets = np.concatenate(iets) if iets else np.zeros(0)
-        iets = iets[iets > 0]
-        if iets.size:
-            bins = np.logspace(np.log10(iets.min()), np.log10(iets.max()) + 1e-9, 30)
-            ax.hist(iets, bins=bins)
+        gaps = {k: np.concatenate(iets[v].get(k, [np.zeros(0)])) for k in kinds}
+        gaps = {k: g[g > 0] for k, g in gaps.items()}
+        positive = np.concatenate([np.zeros(0), *gaps.values()])
+        if positive.size:
+            bins = np.logspace(np.log10(positive.min()), np.log10(positive.max()) + 1e-9, 30)
+            for k, g in gaps.items():
+                ax.hist(g, bins=bins, histtype="step" if several else "bar", label=k)
             ax.set_xscale("log")
+            if several:
+                ax.legend(fontsize=7, title="msg_kind", title_fontsize=7)
         ax.set_title(f"{key} = {v:.3g}" if isinstance(v, float) else f"{key} = {v}", fontsize=8)
         ax.set_xlabel("inter-event time [s]", fontsize=8)
     for ax in axes.ravel()[len(values) :]:

@@ -3,7 +3,8 @@
 Values are YAML scalars or lists, or ranges: ``logspace(a, b, n)`` (10**a to 10**b),
 ``linspace(a, b, n)`` and ``range(start, stop[, step])``. On the command line
 ``--grid KEY=V1,V2,...`` takes comma-separated values (commas inside brackets or a range call
-do not split).
+do not split). Seeds are not a swept key: ``--seeds`` (or ``sweep.seeds``) is a count of seeds
+to spawn or the seeds themselves, in the same notation.
 """
 
 from __future__ import annotations
@@ -20,9 +21,18 @@ import yaml
 from etcsim.errors import ScenarioError
 from etcsim.scenario.loader import apply_overrides, dump_scenario, parse_scenario
 
-__all__ = ["SweepPoint", "from_arguments", "parse_values", "plan_points", "point_id"]
+__all__ = [
+    "SweepPoint",
+    "from_arguments",
+    "parse_seeds",
+    "parse_values",
+    "plan_points",
+    "point_id",
+    "sweep_axes",
+]
 
 _RANGE = re.compile(r"^\s*(logspace|linspace|range)\s*\((.*)\)\s*$")
+_COUNT = re.compile(r"^\s*\d+\s*$")
 
 
 def _split(text: str) -> list[str]:
@@ -90,6 +100,44 @@ def parse_values(spec, where: tuple[str, str]) -> list:
     return values
 
 
+def parse_seeds(spec, where: tuple[str, str]) -> int | list[int]:
+    """Seeds of a sweep: a count of seeds to spawn, or explicit seeds used as given.
+
+    Parameters
+    ----------
+    spec : int, str or sequence of int
+        A count: an integer, or a bare integer string (``"10"``). Anything else is explicit
+        seeds, in the notation of `parse_values`: ``"10,11,12"``, ``"[10]"``,
+        ``"range(10, 20)"`` or a list.
+    where : (str, str)
+        File and key for error messages.
+
+    Returns
+    -------
+    int or list of int
+        The count (>= 1), or the distinct seeds (integers >= 0) in the order given.
+    """
+    if isinstance(spec, str) and _COUNT.match(spec):
+        spec = int(spec)
+    if isinstance(spec, int):
+        if isinstance(spec, bool) or spec < 1:
+            raise ScenarioError(*where, f"expected a count >= 1 or explicit seeds, found {spec}")
+        return spec
+    seeds = parse_values(spec if isinstance(spec, str) else list(spec), where)
+    if len(seeds) == 1 and isinstance(seeds[0], list):
+        seeds = parse_values(seeds[0], where)  # "[10, 11]" is one YAML list, not one seed
+    if not seeds:
+        raise ScenarioError(*where, "expected at least one seed, found none")
+    seen = set()
+    for seed in seeds:
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ScenarioError(*where, f"expected seeds that are integers >= 0, found {seed!r}")
+        if seed in seen:
+            raise ScenarioError(*where, f"expected distinct seeds, found {seed} more than once")
+        seen.add(seed)
+    return seeds
+
+
 @dataclass(frozen=True)
 class SweepPoint:
     """One point: its overrides, its seed, its resolved scenario (YAML) and its id."""
@@ -111,12 +159,14 @@ def _format(value) -> str:
 
 
 def plan_points(
-    base: dict, file: str, grid: dict, zipped: dict, seeds: int, root_seed: int
+    base: dict, file: str, grid: dict, zipped: dict, seeds: int | Sequence[int], root_seed: int
 ) -> list[SweepPoint]:
-    """Every (grid x zip) combination times `seeds` seeds, each validated and resolved.
+    """Every (grid x zip) combination times the seeds, each validated and resolved.
 
-    Seeds are spawned from ``SeedSequence(root_seed)``; every grid point gets the same seeds
-    (common random numbers), so differences between points are not seed noise.
+    `seeds` is a count of seeds spawned from ``SeedSequence(root_seed)``, or the seeds
+    themselves, each used as the point's scenario seed. Every grid point gets the same seeds
+    (common random numbers), so differences between points are not seed noise. `grid` and
+    `zipped` must not hold ``seed`` (see `sweep_axes`).
 
     Raises
     ------
@@ -128,8 +178,9 @@ def plan_points(
         raise ScenarioError(
             file, "sweep.zip", f"expected lists of one length, found {sorted(lengths)}"
         )
-    children = np.random.SeedSequence(root_seed).spawn(seeds)
-    seed_values = [int(c.generate_state(1)[0]) for c in children]
+    if isinstance(seeds, int):
+        children = np.random.SeedSequence(root_seed).spawn(seeds)
+        seeds = [int(c.generate_state(1)[0]) for c in children]
     grid_keys = list(grid)
     combos = list(itertools.product(*(grid[k] for k in grid_keys))) or [()]
     zip_rows = list(zip(*zipped.values(), strict=True)) if zipped else [()]
@@ -138,7 +189,7 @@ def plan_points(
         for row in zip_rows:
             values = dict(zip(grid_keys, combo, strict=True)) | dict(zip(zipped, row, strict=True))
             overrides = [f"{k}={_format(v)}" for k, v in values.items()]
-            for seed in seed_values:
+            for seed in seeds:
                 data = apply_overrides(base, overrides)
                 data.pop("sweep", None)
                 data["seed"] = seed
@@ -154,6 +205,13 @@ def plan_points(
     return points
 
 
+def _check_key(key: str, where: tuple[str, str]) -> None:
+    if key == "seed":
+        raise ScenarioError(
+            *where, "expected seeds in --seeds or sweep.seeds, found seed as a swept key"
+        )
+
+
 def from_arguments(items: Sequence[str], file: str, option: str) -> dict:
     """``KEY=VALUES`` command-line items into {key: values}."""
     out = {}
@@ -161,5 +219,36 @@ def from_arguments(items: Sequence[str], file: str, option: str) -> dict:
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
             raise ScenarioError("<command line>", f"--{option} {item}", "expected KEY=V1,V2,...")
-        out[key.strip()] = parse_values(text, ("<command line>", key.strip()))
+        key = key.strip()
+        _check_key(key, ("<command line>", f"--{option} {key}"))
+        out[key] = parse_values(text, ("<command line>", key))
     return out
+
+
+def sweep_axes(block, grid: Sequence[str], zipped: Sequence[str], file: str) -> dict:
+    """The swept keys and values, ``{"grid": {key: values}, "zip": {key: values}}``.
+
+    Parameters
+    ----------
+    block : SweepSpec or None
+        The scenario's ``sweep:`` block.
+    grid, zipped : sequence of str
+        ``--grid`` and ``--zip`` items (``KEY=VALUES``); a key given there replaces the block's.
+    file : str
+        The scenario file, for error messages.
+
+    Raises
+    ------
+    ScenarioError
+        For a value that does not parse, or for ``seed`` as a key: seeds are ``--seeds``.
+    """
+    axes = {}
+    for option, items in (("grid", grid), ("zip", zipped)):
+        given = getattr(block, option, None) or {}
+        axes[option] = {}
+        for key, spec in given.items():
+            where = (file, f"sweep.{option}.{key}")
+            _check_key(key, where)
+            axes[option][key] = parse_values(spec, where)
+        axes[option].update(from_arguments(items, file, option))
+    return axes

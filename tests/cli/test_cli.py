@@ -4,8 +4,10 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
+import yaml
 
 from etcsim import cli, results
 from tests.conftest import SCENARIOS
@@ -23,6 +25,7 @@ def test_run_writes_the_run_folder(tmp_run):
     assert sorted(p.name for p in tmp_run.iterdir()) == [
         "events.parquet",
         "figures",
+        "records.parquet",
         "scenario.resolved.yaml",
         "signals.parquet",
         "summary.json",
@@ -211,3 +214,140 @@ def test_cpf_refuses_topology_events():
     )
     assert proc.returncode == 2
     assert "topology_events: expected none: Chapter 3 assumes a fixed graph" in proc.stderr
+
+
+def test_info_json_reports_the_consensus_design(capsys):
+    """`info --json` on a consensus scenario is the design report `etcsim design` prints."""
+    path = str(SCENARIOS / "consensus_six_agents.yaml")
+    assert cli.main(["info", path, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert cli.main(["design", path]) == 0
+    design = capsys.readouterr().out
+    assert f"c      = {report['c']:.6g}   " in design and f"{report['c']:.6g}" == "2251.4"
+    assert f"r1     = {report['r1']:.6g}   " in design and f"{report['r1']:.6g}" == "0.110205"
+    assert report["a_L"] == pytest.approx(0.5, rel=1e-12)
+    assert report["lmi_max_eig"] == pytest.approx(-11.5775, rel=1e-5)
+    assert np.shape(report["K"]) == (1, 4) and np.shape(report["P"]) == (4, 4)
+
+
+def test_info_json_reports_the_cpf_solvability_margins(capsys):
+    """Each margin is the one `condition_margins` computes for the scenario, and holds."""
+    from etcsim.cpf.coordination import condition_margins
+    from etcsim.cpf.mechanism import desired_speed
+    from etcsim.cpf.paths import build_paths
+    from etcsim.scenario import load_scenario
+
+    path = SCENARIOS / "cpf_delay.yaml"
+    assert cli.main(["info", str(path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    scenario = load_scenario(path)
+    p = scenario.params
+    # The mission's reach of gamma: from the start value 0 at most (v_max + k_c) T, plus 1.
+    reach = (p.mpc.v_gamma_max + p.coordination.k_c) * scenario.horizon + 1.0
+    margins = condition_margins(
+        build_paths(p.paths),
+        np.linspace(-reach, reach, 2001),
+        speed=desired_speed(scenario),
+        k_c=p.coordination.k_c,
+        u_min=p.vehicles.u_min,
+        u_max=p.vehicles.u_max,
+        r_max=p.vehicles.r_max,
+        v_max=p.mpc.v_gamma_max,
+        k1=p.lyapunov.k1,
+        k2=p.lyapunov.k2,
+        k3=p.lyapunov.k3,
+    )
+    assert report.keys() == margins.keys()
+    for name, margin in margins.items():
+        assert report[name] == {"margin": pytest.approx(margin, rel=1e-12), "holds": True}
+    # (3.24): c_u / g_max - k_c = (50 * 0.02 - 0.2) / 50 - 0.008 on the parallel lines.
+    assert report["(3.24) k_c <= c_u / g_max (vehicle 1)"]["margin"] == pytest.approx(0.008)
+
+
+def test_info_plain_output_is_an_aligned_listing(capsys):
+    """One line per entry, values in one column; a violated condition reads `holds no`."""
+    assert cli.main(["info", str(SCENARIOS / "consensus_six_agents.yaml")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "c               2251.4" in lines and "a_L             0.5" in lines
+    assert "r1              0.110205" in lines
+    overrides = ["--set", "cpf.coordination.k_c=0.02", "--set", "cpf.checks.on_violation=warn"]
+    assert cli.main(["info", str(SCENARIOS / "cpf_delay_coordination.yaml"), *overrides]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len({line.index("margin") for line in lines}) == 1
+    row = next(line for line in lines if line.startswith("(3.24) k_c <= c_u / g_max (vehicle 1)"))
+    assert row.split()[-4:] == ["margin", "-0.004", "holds", "no"]
+    assert next(line for line in lines if line.startswith("C1.1 ")).endswith("0.02  holds yes")
+
+
+def test_info_needs_a_model_with_info():
+    proc = _etcsim("info", str(SCENARIOS / "rendezvous.yaml"))
+    assert proc.returncode == 2
+    line = proc.stderr.strip()
+    assert "\n" not in line
+    assert line == (
+        f"error: {SCENARIOS / 'rendezvous.yaml'}: model: "
+        "expected a model with an info report, found 'rendezvous'"
+    )
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("channel.delay={model: distance, speed: 1500.0}", "channel.delay"),
+        ("channel.links=[{src: 1, dst: 2, delay: {model: distance}}]", "channel.links.0.delay"),
+    ],
+    ids=["channel", "link"],
+)
+def test_distance_delay_without_positions_is_refused(tmp_path, command, override, key):
+    """The coordination model's agents have no positions: one line naming the key, exit 2."""
+    path = SCENARIOS / "cpf_delay_coordination.yaml"
+    out = tmp_path / "out"
+    extra = ["--out", str(out)] if command == "run" else []
+    proc = _etcsim(command, str(path), "--set", override, *extra)
+    assert proc.returncode == 2
+    line = proc.stderr.strip()
+    assert "\n" not in line
+    assert line.startswith(f"error: {path}: {key}: expected a delay model without positions")
+    assert not out.exists()
+
+
+def test_vehicles_accept_a_distance_delay(capsys):
+    """cpf vehicles report positions, so a distance delay validates."""
+    override = "channel.delay={model: distance, speed: 1500.0}"
+    assert cli.main(["validate", str(SCENARIOS / "cpf_delay.yaml"), "--set", override]) == 0
+    assert "model: distance" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("name", "overrides", "Ts"),
+    [
+        ("cpf_delay", ["monitoring.mode=sampled"], 0.2),
+        ("cpf_delay_coordination", ["monitoring.mode=sampled", "cpf.tick=0.5"], 0.5),
+        ("cpf_delay", ["monitoring.mode=sampled", "monitoring.Ts=0.05"], 0.05),
+        ("cpf_delay", [], 0.001),
+        ("consensus_six_agents", ["monitoring.mode=sampled"], 0.001),
+    ],
+    ids=["cpf-tick", "coordination-tick", "cpf-explicit", "cpf-exact", "consensus"],
+)
+def test_resolved_scenario_shows_the_sampling_period(capsys, name, overrides, Ts):
+    """Sampled CPF monitoring defaults to Ts = cpf.tick; an explicit Ts and other models keep
+    theirs."""
+    args = [item for o in overrides for item in ("--set", o)]
+    assert cli.main(["validate", str(SCENARIOS / f"{name}.yaml"), *args]) == 0
+    assert yaml.safe_load(capsys.readouterr().out)["monitoring"]["Ts"] == Ts
+
+
+def test_an_explicit_sampling_period_in_the_file_wins(tmp_path, capsys):
+    path = tmp_path / "sampled.yaml"
+    path.write_text(
+        f"extends: {SCENARIOS / 'cpf_delay.yaml'}\nmonitoring: {{mode: sampled, Ts: 0.05}}\n"
+    )
+    assert cli.main(["validate", str(path)]) == 0
+    resolved = capsys.readouterr().out
+    assert yaml.safe_load(resolved)["monitoring"]["Ts"] == 0.05
+    # The resolved scenario carries the period it used, so it loads back to the same one.
+    again = tmp_path / "resolved.yaml"
+    again.write_text(resolved)
+    assert cli.main(["validate", str(again), "--set", "cpf.tick=0.4"]) == 0
+    assert yaml.safe_load(capsys.readouterr().out)["monitoring"]["Ts"] == 0.05

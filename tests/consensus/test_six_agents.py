@@ -4,9 +4,11 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow.compute as pc
 import pytest
 from scipy.integrate import solve_ivp
 
+from etcsim.analysis.figures import saw_tooth
 from etcsim.analysis.metrics import signal_matrix, xi_norm
 from etcsim.consensus.mechanism import resolve_gains
 from etcsim.runner import simulate
@@ -305,3 +307,21 @@ def test_python_callable_nonlinearity_through_the_api():
     a, b = broadcasts(simulate(base)), broadcasts(simulate(custom))
     for x, y in zip(a, b, strict=True):
         np.testing.assert_allclose(x, y, atol=1e-12)
+
+
+def test_records_show_each_saw_tooth_touching_its_threshold(etc_a):
+    """Per-event records keep ||e_i|| and h_i just before every broadcast: equal to 1e-8 under
+    exact monitoring, while the grid signal stays below h (Fig. 2.7b drawn through them)."""
+    rec = etc_a.records.to_pydict()
+    assert len(rec["t"]) == etc_a.summary["totals"]["broadcasts"]
+    assert set(rec["hook"]) == {"trigger"}
+    gap = np.abs(np.array(rec["e_norm"]) - np.array(rec["h"]))
+    assert gap.max() <= 1e-8
+    t, curve = saw_tooth(etc_a.signals, etc_a.records, 1, "e_norm")
+    grid = etc_a.signals.filter(pc.equal(etc_a.signals.column("agent"), 1))
+    assert curve.size == grid.num_rows + 2 * np.sum(np.array(rec["agent"]) == 1)
+    assert np.all(np.diff(t) >= 0)
+    first = rec["agent"].index(1)
+    k = int(np.searchsorted(t, rec["t"][first]))
+    assert curve[k] == pytest.approx(rec["h"][first], abs=1e-8) and curve[k + 1] == 0.0
+    assert curve[:k].max() < rec["h"][first]

@@ -142,3 +142,14 @@ def test_uniform_delays_with_stale_messages():
     )
     assert run.summary["totals"]["stale"] > 0
     assert run.summary["metrics"]["final_gamma_spread"] <= 6 * EPS
+
+
+def test_records_keep_the_error_at_each_broadcast():
+    """Per-event records: |gamma_i - gammahat_i| equals eta_i(t) at every exact broadcast (the
+    tops of the Fig. 3.9c saw-tooth, which the 0.5 s output grid misses)."""
+    run = simulate(scenario("cpf_delay_coordination", "horizon=60.0"))
+    rec = run.records.to_pydict()
+    assert len(rec["t"]) == run.summary["totals"]["broadcasts"] > 0
+    np.testing.assert_allclose(rec["gamma_err"], rec["eta"], rtol=1e-7)
+    grid_peak = np.nanmax(run.signals.column("gamma_err").to_numpy())
+    assert grid_peak < max(rec["gamma_err"])

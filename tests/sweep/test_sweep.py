@@ -2,18 +2,25 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
 from etcsim import cli
+from etcsim.analysis.metrics import event_summary
+from etcsim.consensus.rendezvous import RENDEZVOUS
 from etcsim.errors import ScenarioError
-from etcsim.sweep.grid import parse_values
+from etcsim.sweep import figures
+from etcsim.sweep.figures import draw_sweep
+from etcsim.sweep.grid import SweepPoint, parse_seeds, parse_values
+from etcsim.sweep.runner import summary_table
 from tests.conftest import SCENARIOS
 
 WHERE = ("<command line>", "k")
@@ -29,6 +36,39 @@ def test_parse_values():
     assert parse_values([0.1, "range(1, 3)"], WHERE) == [0.1, 1, 2]
     with pytest.raises(ScenarioError, match=r"expected logspace\(start, stop, count\)"):
         parse_values("logspace(1, 2)", WHERE)
+
+
+@pytest.mark.parametrize(
+    ("spec", "expected"),
+    [
+        ("10", 10),
+        (3, 3),
+        ("10,11,12", [10, 11, 12]),
+        ("[10]", [10]),
+        ("range(10, 13)", [10, 11, 12]),
+        ((5, 6), [5, 6]),
+    ],
+    ids=["count-text", "count", "commas", "list-text", "range", "list"],
+)
+def test_seeds_are_a_count_or_explicit(spec, expected):
+    """A bare integer is a count of seeds to spawn; anything else is the seeds themselves."""
+    assert parse_seeds(spec, WHERE) == expected
+
+
+@pytest.mark.parametrize(
+    ("spec", "expected"),
+    [
+        ("0", "expected a count >= 1 or explicit seeds, found 0"),
+        ("1,-2", "expected seeds that are integers >= 0, found -2"),
+        ("1.5,2", "expected seeds that are integers >= 0, found 1.5"),
+        ("4,5,4", "expected distinct seeds, found 4 more than once"),
+        ("[]", "expected at least one seed, found none"),
+    ],
+    ids=["zero-count", "negative", "float", "repeated", "empty"],
+)
+def test_bad_seeds(spec, expected):
+    with pytest.raises(ScenarioError, match=f"^error: <command line>: k: {re.escape(expected)}$"):
+        parse_seeds(spec, WHERE)
 
 
 def _sweep(out, *extra):
@@ -149,8 +189,9 @@ def test_sweep_block_in_the_scenario_file(tmp_path):
         ("rendezvous.threshold.value=-1", "rendezvous.threshold.value: expected a value > 0.0"),
         ("rendezvous.threshold.value=logspace(a,b,c)", "expected numbers in logspace"),
         ("nonsense", "--grid nonsense: expected KEY=V1,V2,..."),
+        ("seed=10,11,12", "--grid seed: expected seeds in --seeds or sweep.seeds"),
     ],
-    ids=["bad-key", "bad-value", "bad-range", "no-equals"],
+    ids=["bad-key", "bad-value", "bad-range", "no-equals", "seed"],
 )
 def test_bad_grid_is_one_line_exit_2(tmp_path, grid, expected):
     out = tmp_path / "o"
@@ -178,3 +219,135 @@ def test_bad_grid_is_one_line_exit_2(tmp_path, grid, expected):
 def test_plot_needs_a_sweep_folder(tmp_path, capsys):
     assert cli.main(["plot", str(tmp_path)]) == 2
     assert "expected a sweep folder" in capsys.readouterr().err
+
+
+RENDEZVOUS_SMALL = [str(SCENARIOS / "rendezvous.yaml"), "--set", "horizon=2.0", "--workers", "1"]
+
+
+@pytest.mark.parametrize(
+    ("args", "block", "expected"),
+    [
+        (["--zip", "seed=1,2"], "", "<command line>: --zip seed: expected seeds in --seeds"),
+        ([], "grid: {seed: [1, 2]}", "s.yaml: sweep.grid.seed: expected seeds in --seeds"),
+        ([], "zip: {seed: [1, 2]}", "s.yaml: sweep.zip.seed: expected seeds in --seeds"),
+    ],
+    ids=["zip-option", "block-grid", "block-zip"],
+)
+def test_seed_is_not_a_swept_key(tmp_path, capsys, args, block, expected):
+    """Seeds swept as a key would be overwritten by the planner: refused, pointing to --seeds."""
+    path = tmp_path / "s.yaml"
+    path.write_text(f"extends: {SCENARIOS / 'rendezvous.yaml'}\nsweep: {{{block}}}\n")
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "o"), *args]) == 2
+    line = capsys.readouterr().err.strip()
+    assert "\n" not in line and expected in line, line
+    assert not (tmp_path / "o").exists()
+
+
+def test_explicit_seeds_are_used_as_given(tmp_path):
+    """--seeds 10,11,12 runs three points (no grid needed) with exactly those scenario seeds."""
+    out = tmp_path / "o"
+    assert cli.main(["sweep", *RENDEZVOUS_SMALL, "--out", str(out), "--seeds", "10,11,12"]) == 0
+    table = pq.read_table(out / "summary.parquet")
+    assert table.column("seed").to_pylist() == [10, 11, 12]
+    assert len(set(table.column("point").to_pylist())) == 3
+    for point, seed in zip(table.column("point").to_pylist(), [10, 11, 12], strict=True):
+        assert json.loads((out / "points" / point / "summary.json").read_text())["seed"] == seed
+    assert json.loads((out / "sweep.json").read_text())["seeds"] == [10, 11, 12]
+
+
+def test_a_seed_count_spawns_seeds_from_the_root_seed(tmp_path):
+    """--seeds 3 keeps the spawned seeds: SeedSequence(root).spawn(3), the same at every point."""
+    out = tmp_path / "o"
+    grid = ["--grid", "rendezvous.threshold.value=0.4,0.6", "--seed", "7"]
+    assert cli.main(["sweep", *RENDEZVOUS_SMALL, *grid, "--out", str(out), "--seeds", "3"]) == 0
+    spawned = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence(7).spawn(3)]
+    seeds = pq.read_table(out / "summary.parquet").column("seed").to_pylist()
+    assert seeds == [*spawned, *spawned]
+
+
+def test_sweep_block_takes_explicit_seeds(tmp_path):
+    """``sweep.seeds`` is a count or the seeds, as --seeds is; --seeds replaces it."""
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        f"extends: {SCENARIOS / 'rendezvous.yaml'}\nhorizon: 2.0\n"
+        "sweep: {grid: {rendezvous.threshold.value: [0.5]}, seeds: 'range(20, 22)'}\n"
+    )
+    args = ["sweep", str(path), "--workers", "1", "--out"]
+    assert cli.main([*args, str(tmp_path / "a")]) == 0
+    assert pq.read_table(tmp_path / "a" / "summary.parquet").column("seed").to_pylist() == [20, 21]
+    assert cli.main([*args, str(tmp_path / "b"), "--seeds", "[5]"]) == 0
+    assert pq.read_table(tmp_path / "b" / "summary.parquet").column("seed").to_pylist() == [5]
+
+
+def test_message_metric_is_the_default_y_axis(tmp_path, monkeypatch):
+    """A mechanism's ``message_metric`` goes to sweep.json and onto the y axis of the chart."""
+    monkeypatch.setattr(RENDEZVOUS, "message_metric", "deliveries", raising=False)
+    labels = _capture_figures(monkeypatch)
+    out = tmp_path / "o"
+    grid = ["--grid", "rendezvous.threshold.value=0.4,0.6"]
+    assert cli.main(["sweep", *RENDEZVOUS_SMALL, *grid, "--out", str(out)]) == 0
+    assert json.loads((out / "sweep.json").read_text())["message_metric"] == "deliveries"
+    assert labels["messages_vs_error.png"] == [("deliveries", [])]
+
+
+def _capture_figures(monkeypatch) -> dict:
+    """Record, per saved figure, each panel's y label and legend texts."""
+    seen = {}
+    save = figures.save_figure
+
+    def capture(fig, path):
+        seen[path.name] = [
+            (ax.get_ylabel(), [t.get_text() for t in ax.get_legend().get_texts()])
+            if ax.get_legend()
+            else (ax.get_ylabel(), [])
+            for ax in fig.axes
+            if ax.axison
+        ]
+        return save(fig, path)
+
+    monkeypatch.setattr(figures, "save_figure", capture)
+    return seen
+
+
+def _two_kind_events(period: float) -> pa.Table:
+    """Agent 1 broadcasts ``tick`` every `period` s and ``even`` every 2 `period` s, 1 s long."""
+    t = [k * period for k in range(1, int(1 / period) + 1)]
+    rows = [(tk, "tick") for tk in t] + [(tk, "even") for tk in t[1::2]]
+    t, kind = zip(*sorted(rows), strict=True)
+    n = len(t)
+    return pa.table(
+        {
+            "t": pa.array(t, pa.float64()),
+            "kind": pa.array(["broadcast"] * n, pa.string()),
+            "agent": pa.array([1] * n, pa.int32()),
+            "peer": pa.array([None] * n, pa.int32()),
+            "seq": pa.array(range(n), pa.int64()),
+            "t_sent": pa.array(t, pa.float64()),
+            "msg_kind": pa.array(kind, pa.string()),
+            "reason": pa.array([None] * n, pa.string()),
+        }
+    )
+
+
+def test_two_message_kinds_in_the_table_and_the_figures(tmp_path, monkeypatch):
+    """Per-kind totals become summary columns; the IET panels draw one histogram per kind."""
+    points, summaries = [], []
+    for index, period in enumerate([0.1, 0.2]):
+        events = _two_kind_events(period)
+        folder = tmp_path / "points" / f"p{index}"
+        folder.mkdir(parents=True)
+        pq.write_table(events, folder / "events.parquet")
+        totals, _ = event_summary(events, 1)
+        summaries.append({"totals": totals, "metrics": {"err": period}})
+        points.append(SweepPoint(index, {"period": period}, 0, "", f"p{index}"))
+    table = summary_table(points, summaries)
+    assert table.column("broadcasts_tick").to_pylist() == [10, 5]
+    assert table.column("broadcasts_even").to_pylist() == [5, 2]
+    pq.write_table(table, tmp_path / "summary.parquet")
+    meta = {"scenario": "s", "keys": ["period"], "error_metric": "err"}
+    meta["message_metric"] = "broadcasts_tick"
+    (tmp_path / "sweep.json").write_text(json.dumps(meta))
+    labels = _capture_figures(monkeypatch)
+    draw_sweep(tmp_path)
+    assert labels["messages_vs_error.png"] == [("broadcasts_tick", [])]
+    assert labels["iet_histograms.png"] == [("", ["even", "tick"])] * 2
