@@ -14,31 +14,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from etcsim.errors import EtcsimError, ScenarioError
+from etcsim.shipped import resolve_scenario as _resolve
+from etcsim.shipped import shipped_scenarios
 
 __all__ = ["main", "shipped_scenarios"]
-
-_CHECKOUT_SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
-
-
-def shipped_scenarios() -> list[Path]:
-    """Scenario files in ./scenarios and in the checkout etcsim was installed from."""
-    seen, found = set(), []
-    for folder in (Path.cwd() / "scenarios", _CHECKOUT_SCENARIOS):
-        for path in sorted(folder.glob("*.yaml")) if folder.is_dir() else ():
-            if path.resolve() not in seen:
-                seen.add(path.resolve())
-                found.append(path)
-    return found
-
-
-def _resolve(name: str) -> Path:
-    path = Path(name)
-    if path.exists() or path.suffix:
-        return path
-    for candidate in shipped_scenarios():
-        if candidate.stem == name:
-            return candidate
-    return path
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -108,32 +87,23 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--x", help="column for the x axis (default: the model's error metric)")
     pl.add_argument("--y", help="column for the y axis (default: the model's message metric)")
     pl.add_argument("--by", help="one curve per value of this column")
-    sub.add_parser("list", help="list the shipped scenarios")
+    ls = sub.add_parser("list", help="list the shipped scenarios, or the models")
+    ls.add_argument(
+        "--models",
+        action="store_true",
+        help="list the models instead: built-in, or the plug-in's distribution and version",
+    )
     return parser
 
 
 def _cmd_run(args) -> int:
-    from tqdm import tqdm
-
-    from etcsim.results import write_run
-    from etcsim.runner import simulate
+    from etcsim.api import run
     from etcsim.scenario import load_scenario
 
     scenario = load_scenario(_resolve(args.scenario), args.overrides, args.seed)
     out = args.out or Path("runs") / scenario.name
     start = time.perf_counter()
-    bar_format = "{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]"
-    # delay: the bar appears only on runs longer than a few seconds.
-    with tqdm(
-        total=scenario.horizon,
-        delay=2.0,
-        file=sys.stderr,
-        leave=False,
-        bar_format=bar_format,
-        disable=None,
-    ) as bar:
-        result = simulate(scenario, progress=lambda t: bar.update(t - bar.n))
-    write_run(result, out, plot=args.plot)
+    result = run(scenario, out=out, plot=args.plot, progress=True).result
     totals = result.summary["totals"]
     print(
         f"{scenario.name}: {totals['broadcasts']} broadcasts, {totals['deliveries']} deliveries, "
@@ -164,19 +134,25 @@ def _cmd_validate(args) -> int:
     return 0
 
 
-def _cmd_design(args) -> int:
-    import numpy as np
-
+def _mechanism_with(args, attribute: str, what: str):
+    """The scenario of `args` and its mechanism, which must provide `attribute`."""
     from etcsim.models import MODELS
     from etcsim.scenario import load_scenario
 
     path = _resolve(args.scenario)
     scenario = load_scenario(path, args.overrides)
     mechanism = MODELS[scenario.model]
-    if not hasattr(mechanism, "design_report"):
+    if not hasattr(mechanism, attribute):
         raise ScenarioError(
-            str(path), "model", f"expected a model with a gain design, found {scenario.model!r}"
+            str(path), "model", f"expected a model with {what}, found {scenario.model!r}"
         )
+    return scenario, mechanism
+
+
+def _cmd_design(args) -> int:
+    import numpy as np
+
+    scenario, mechanism = _mechanism_with(args, "design_report", "a gain design")
     r = mechanism.design_report(scenario)
     with np.printoptions(precision=6, suppress=False, linewidth=100):
         print(f"K      = {np.array(r['K'])}")
@@ -192,16 +168,7 @@ def _cmd_design(args) -> int:
 def _cmd_info(args) -> int:
     import json
 
-    from etcsim.models import MODELS
-    from etcsim.scenario import load_scenario
-
-    path = _resolve(args.scenario)
-    scenario = load_scenario(path, args.overrides)
-    mechanism = MODELS[scenario.model]
-    if not hasattr(mechanism, "info"):
-        raise ScenarioError(
-            str(path), "model", f"expected a model with an info report, found {scenario.model!r}"
-        )
+    scenario, mechanism = _mechanism_with(args, "info", "an info report")
     report = mechanism.info(scenario)
     if args.json:
         print(json.dumps(report, indent=2))
@@ -231,10 +198,9 @@ def _info_text(value) -> str:
 
 
 def _cmd_sweep(args) -> int:
-    from etcsim.models import MODELS
+    from etcsim.api import run_planned_sweep
     from etcsim.scenario import apply_overrides, load_raw, parse_scenario
-    from etcsim.sweep.grid import parse_seeds, plan_points, sweep_axes
-    from etcsim.sweep.runner import run_sweep
+    from etcsim.sweeps.grid import parse_seeds, sweep_axes
 
     path = _resolve(args.scenario)
     file = str(path)
@@ -251,28 +217,17 @@ def _cmd_sweep(args) -> int:
     else:
         seeds = parse_seeds(block.seeds, (file, "sweep.seeds")) if block else 1
     root = args.seed if args.seed is not None else scenario.seed
-    points = plan_points(base, file, axes["grid"], axes["zip"], seeds, root)
     out = args.out or Path("runs") / f"{scenario.name}-sweep"
-    meta = {
-        "scenario": scenario.name,
-        "model": scenario.model,
-        "source": file,
-        "keys": [*axes["grid"], *axes["zip"]],
-        "seeds": seeds,
-        "root_seed": root,
-        "error_metric": MODELS[scenario.model].error_metric,
-        "message_metric": getattr(MODELS[scenario.model], "message_metric", "broadcasts"),
-    }
-    result = run_sweep(points, out, meta, workers=args.workers, dask=args.dask)
+    result = run_planned_sweep(base, file, axes, seeds, root, out, args.workers, args.dask, True)
     print(
-        f"{scenario.name}: {len(points)} points ({result.ran} run now, {result.skipped} "
+        f"{scenario.name}: {len(result.table)} points ({result.ran} run now, {result.skipped} "
         f"already done) -> {out / 'summary.parquet'}"
     )
     return 0
 
 
 def _cmd_plot(args) -> int:
-    from etcsim.sweep.figures import draw_sweep
+    from etcsim.sweeps.figures import draw_sweep
 
     if not (args.folder / "summary.parquet").is_file():
         raise ScenarioError(str(args.folder), "", "expected a sweep folder with summary.parquet")
@@ -284,9 +239,24 @@ def _cmd_plot(args) -> int:
 def _cmd_list(args) -> int:
     from etcsim.scenario import load_raw
 
+    if args.models:
+        return _list_models()
     for path in shipped_scenarios():
         data = load_raw(path)
         print(f"{path.stem:32s} {data.get('model', '?'):12s} {data.get('description', '')}")
+    return 0
+
+
+def _list_models() -> int:
+    """One line per model: name and origin; a broken plug-in says why it is left out."""
+    from etcsim.models import model_entries
+
+    entries = model_entries()
+    name_width = max(len(e.name) for e in entries)
+    origin_width = max(len(e.origin) for e in entries)
+    for e in entries:
+        line = f"{e.name:<{name_width}}  {e.origin:<{origin_width}}"
+        print(f"{line}  broken: {e.error}" if e.error else line.rstrip())
     return 0
 
 

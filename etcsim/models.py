@@ -19,23 +19,163 @@ A mechanism is a module-level object with:
 * optionally ``sampling_period(scenario) -> float``: ``monitoring.Ts`` of sampled monitoring
   where neither the file nor the command line gives one (the loader applies it).
 
+Plug-ins: an installed distribution adds models through the entry-point group
+``etcsim.mechanisms``, one entry point per model: its name is the ``model:`` name and its value
+(``module:object``) a mechanism as above. `MODELS` finds them on first use, in each process
+(sweep workers too), and lists them after the built-in models. A plug-in that fails to import,
+lacks a required attribute, takes the name of a built-in model or of an earlier plug-in (it
+never replaces one), or whose name or section is a common scenario key (``graph``, ``channel``,
+...) is left out; `model_entries` keeps it, with one line saying why.
+
 The engine never imports a mechanism; only the runner looks them up here.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Iterator, Mapping
+from importlib import metadata
+from typing import Any
+
 from etcsim.consensus.mechanism import CONSENSUS
 from etcsim.consensus.rendezvous import RENDEZVOUS
 from etcsim.cpf.mechanism import COORDINATION, CPF
 
-__all__ = ["MODELS", "section_of"]
+__all__ = [
+    "BUILTIN_MODELS",
+    "ENTRY_POINT_GROUP",
+    "MODELS",
+    "ModelEntry",
+    "model_entries",
+    "section_of",
+]
 
-MODELS = {
+ENTRY_POINT_GROUP = "etcsim.mechanisms"
+
+BUILTIN_MODELS = {
     "rendezvous": RENDEZVOUS,
     "consensus": CONSENSUS,
     "cpf": CPF,
     "coordination": COORDINATION,
 }
+"""The models shipped with etcsim, which the README's scenario reference documents."""
+
+# The attributes every mechanism has (the module docstring); the others are optional.
+_REQUIRED = ("Params", "check", "behaviours", "metrics", "figures", "error_metric", "has_positions")
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelEntry:
+    """One model name of the registry and where it comes from.
+
+    Parameters
+    ----------
+    name : str
+        The ``model:`` name.
+    origin : str
+        ``built-in``, or the plug-in's distribution name and version.
+    mechanism : object or None
+        The mechanism; None when the plug-in is broken.
+    error : str or None
+        Why a broken plug-in is left out, one line naming its entry point; None when it works.
+    """
+
+    name: str
+    origin: str
+    mechanism: Any = None
+    error: str | None = None
+
+
+def _origin(entry_point: metadata.EntryPoint) -> str:
+    dist = entry_point.dist
+    return f"{dist.name} {dist.version}" if dist is not None else "unknown distribution"
+
+
+def _plugin(entry_point: metadata.EntryPoint, names: set[str], keys: set[str]) -> ModelEntry:
+    """Load one entry point of `ENTRY_POINT_GROUP`.
+
+    Parameters
+    ----------
+    entry_point : importlib.metadata.EntryPoint
+        The plug-in's entry point.
+    names : set of str
+        Model names already in use: the built-in ones and the earlier plug-ins.
+    keys : set of str
+        The common scenario keys, which no model name or section may be.
+    """
+    name, origin = entry_point.name, _origin(entry_point)
+    where = f"plug-in '{name} = {entry_point.value}' ({origin})"
+
+    def broken(reason: str) -> ModelEntry:
+        return ModelEntry(name, origin, error=f"{where}: {reason}")
+
+    if name in names or name in keys:
+        taken = "a scenario key" if name in keys else "a model name in use"
+        return broken(f"expected a new model name, found {name!r}, {taken}")
+    try:
+        mechanism = entry_point.load()
+    # A plug-in's import may raise anything; one broken plug-in must not hide the others.
+    except Exception as exc:
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        return broken(f"{type(exc).__name__}: {first}" if first else type(exc).__name__)
+    missing = [attribute for attribute in _REQUIRED if not hasattr(mechanism, attribute)]
+    if missing:
+        return broken(f"expected a mechanism, found an object without {', '.join(missing)}")
+    section = getattr(mechanism, "section", name)
+    if section in keys:
+        return broken(f"expected a section that is not a scenario key, found {section!r}")
+    return ModelEntry(name, origin, mechanism)
+
+
+def _discover() -> tuple[ModelEntry, ...]:
+    """The built-in models, then every plug-in of `ENTRY_POINT_GROUP` in ``sys.path`` order."""
+    from etcsim.scenario.schema import Scenario
+
+    entries = [ModelEntry(name, "built-in", m) for name, m in BUILTIN_MODELS.items()]
+    # A model's section sits beside the common keys in the scenario file.
+    keys = {f.name for f in dataclasses.fields(Scenario)}
+    names = set(BUILTIN_MODELS)
+    for entry_point in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        entry = _plugin(entry_point, names, keys)
+        names |= {entry.name} if entry.error is None else set()
+        entries.append(entry)
+    return tuple(entries)
+
+
+class _Registry(Mapping):
+    """The working models by name, built-in first, plug-ins found on first use."""
+
+    def __init__(self) -> None:
+        self._entries: tuple[ModelEntry, ...] | None = None
+        self._working: dict[str, Any] = {}
+
+    def entries(self) -> tuple[ModelEntry, ...]:
+        """Every entry, broken plug-ins included; discovers the plug-ins on the first call."""
+        if self._entries is None:
+            self._entries = _discover()
+            self._working = {e.name: e.mechanism for e in self._entries if e.error is None}
+        return self._entries
+
+    def __getitem__(self, name: str) -> Any:
+        self.entries()
+        return self._working[name]
+
+    def __iter__(self) -> Iterator[str]:
+        self.entries()
+        return iter(self._working)
+
+    def __len__(self) -> int:
+        self.entries()
+        return len(self._working)
+
+
+MODELS = _Registry()
+"""The mechanisms by ``model:`` name: `BUILTIN_MODELS`, then the working plug-ins."""
+
+
+def model_entries() -> tuple[ModelEntry, ...]:
+    """Every model name with its origin, broken plug-ins included (``etcsim list --models``)."""
+    return MODELS.entries()
 
 
 def section_of(model: str) -> str:

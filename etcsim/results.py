@@ -24,10 +24,10 @@ from pathlib import Path
 import pyarrow.parquet as pq
 
 from etcsim.models import MODELS
-from etcsim.runner import RunResult
+from etcsim.runner import RunResult, simulate
 from etcsim.scenario.loader import dump_scenario
 
-__all__ = ["write_run"]
+__all__ = ["draw_figures", "write_run"]
 
 
 def write_run(result: RunResult, out: Path, *, plot: bool = False) -> Path:
@@ -46,20 +46,29 @@ def write_run(result: RunResult, out: Path, *, plot: bool = False) -> Path:
         if plot:
             figures = tmp / "figures"
             figures.mkdir()
-            MODELS[result.scenario.model].figures(
-                result.scenario,
-                result.topology,
-                result.events,
-                result.signals,
-                result.records,
-                figures,
-            )
+            draw_figures(result, figures)
         (tmp / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
         _swap_into_place(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+def draw_figures(result: RunResult, folder: Path) -> list[Path]:
+    """The model's figures of `result` in `folder`, with the comparison runs they ask for.
+
+    A mechanism that defines ``companions(scenario) -> {label: Scenario}`` (consensus: the same
+    scenario under the other communication laws, for Fig. 2.8) gets those scenarios simulated
+    here and passed as ``companions={label: RunResult}``; mechanisms never run the runner.
+    """
+    mechanism = MODELS[result.scenario.model]
+    tables = (result.scenario, result.topology, result.events, result.signals, result.records)
+    if not hasattr(mechanism, "companions"):
+        return mechanism.figures(*tables, folder)
+    wanted = mechanism.companions(result.scenario)
+    runs = {label: simulate(other) for label, other in wanted.items()}
+    return mechanism.figures(*tables, folder, companions=runs)
 
 
 def _swap_into_place(tmp: Path, out: Path) -> None:

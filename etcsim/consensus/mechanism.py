@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Literal
 
@@ -321,12 +322,19 @@ class _Consensus:
         out.update({k: report[k] for k in ("r1", "r2", "c", "a_L", "lmi_max_eig")})
         return out
 
-    def figures(self, scenario, topology, events, signals, records, folder):
-        """Figs. 2.6 (states), 2.7 (raster, ||e_i|| against h_i) and 2.8 (||xi|| with r1, r2).
+    def companions(self, scenario) -> dict:
+        """For Fig. 2.8: the same scenario under the other communication laws (continuous and
+        both ETC laws), simulated by the caller of `figures`."""
+        p = scenario.params
+        return {
+            law: dataclasses.replace(scenario, params=dataclasses.replace(p, law=law))
+            for law in ("continuous", "etc_a", "etc_b")
+            if law != p.law
+        }
 
-        For Fig. 2.8 the same scenario is also run with the other communication modes
-        (continuous and both ETC laws), so the curves can be compared as in the thesis.
-        """
+    def figures(self, scenario, topology, events, signals, records, folder, companions):
+        """Figs. 2.6 (states), 2.7 (raster, ||e_i|| against h_i) and 2.8 (||xi|| with r1, r2),
+        the latter beside the `companions` runs {law: RunResult} of `companions`."""
         t, x = signal_matrix(signals, "x", topology.n)
         report = self.design_report(scenario)
         paths = [
@@ -336,24 +344,12 @@ class _Consensus:
         if "e_norm" in signals.column_names and "h" in signals.column_names:
             paths.append(plot_errors(signals, records, topology.n, folder / "errors.png"))
         curves = {f"{scenario.params.law} (this run)": xi_norm(x, topology)}
-        for law in ("continuous", "etc_a", "etc_b"):
-            if law != scenario.params.law:
-                curves[law] = _xi_of(scenario, law, topology)
+        for law, other in companions.items():
+            curves[law] = xi_norm(signal_matrix(other.signals, "x", topology.n)[1], topology)
         lines = {"r1 (2.36)": report["r1"], "r2 (2.62)": report["r2"]}
         title = "Synchronisation error (Fig. 2.8)"
         paths.append(plot_series(t, curves, folder / "xi.png", title, log=True, lines=lines))
         return paths
-
-
-def _xi_of(scenario, law: str, topology: Topology) -> np.ndarray:
-    """||xi(t)|| of the same scenario under another law, on the same output grid."""
-    import dataclasses
-
-    from etcsim.runner import simulate
-
-    other = dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, law=law))
-    _, x = signal_matrix(simulate(other).signals, "x", topology.n)
-    return xi_norm(x, topology)
 
 
 CONSENSUS = _Consensus()

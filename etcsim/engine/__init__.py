@@ -1,7 +1,7 @@
 """The mechanism-agnostic discrete-event core."""
 
 from etcsim.engine.agent import HybridAgent
-from etcsim.engine.behaviour import Behaviour, LtiDynamics, Outgoing, Reset, Trigger
+from etcsim.engine.behaviour import Behaviour, LtiDynamics, Outgoing, Reset, TickGrid, Trigger
 from etcsim.engine.channel import Channel, ChannelSpec, Delivery, Drop, Message
 from etcsim.engine.integrate import LtiPropagator, Segment, propagate_ode
 from etcsim.engine.settings import MonitoringSpec, SolverSpec
@@ -29,6 +29,7 @@ __all__ = [
     "SolverSpec",
     "Topology",
     "Trace",
+    "TickGrid",
     "Trigger",
     "propagate_ode",
 ]

@@ -122,12 +122,14 @@ def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
 
 def parse_scenario(data: dict, file: str) -> Scenario:
     """Validate raw data into a `Scenario`, including the model's own section."""
-    from etcsim.models import MODELS, section_of
+    from etcsim.models import MODELS, model_entries, section_of
 
     data = dict(data)
     model = data.get("model")
-    if model not in MODELS:
+    if not isinstance(model, str) or model not in MODELS:
         found = "nothing" if model is None else repr(model)
+        broken = [e.error for e in model_entries() if e.error and e.name == model]
+        found += f" ({broken[0]})" if broken else ""
         raise ScenarioError(file, "model", f"expected one of {', '.join(MODELS)}, found {found}")
     mechanism = MODELS[model]
     key = section_of(model)

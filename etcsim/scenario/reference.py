@@ -76,7 +76,7 @@ def _escape(text: str) -> str:
 
 def reference_markdown() -> str:
     """The whole reference: common keys, then one table per model section."""
-    from etcsim.models import MODELS
+    from etcsim.models import BUILTIN_MODELS as MODELS
 
     def table(rows) -> str:
         lines = ["| key | default | meaning |", "|---|---|---|"]

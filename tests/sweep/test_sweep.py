@@ -17,10 +17,10 @@ from etcsim import cli
 from etcsim.analysis.metrics import event_summary
 from etcsim.consensus.rendezvous import RENDEZVOUS
 from etcsim.errors import ScenarioError
-from etcsim.sweep import figures
-from etcsim.sweep.figures import draw_sweep
-from etcsim.sweep.grid import SweepPoint, parse_seeds, parse_values
-from etcsim.sweep.runner import summary_table
+from etcsim.sweeps import figures
+from etcsim.sweeps.figures import draw_sweep
+from etcsim.sweeps.grid import SweepPoint, parse_seeds, parse_values
+from etcsim.sweeps.runner import summary_table
 from tests.conftest import SCENARIOS
 
 WHERE = ("<command line>", "k")

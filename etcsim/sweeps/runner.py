@@ -24,7 +24,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from etcsim.sweep.grid import SweepPoint
+from etcsim.sweeps.grid import SweepPoint
 
 __all__ = ["SweepResult", "executor", "run_point", "run_sweep", "summary_table"]
 
@@ -155,13 +155,14 @@ def run_sweep(
     Parameters
     ----------
     points : sequence of SweepPoint
-        From `etcsim.sweep.grid.plan_points`.
+        From `etcsim.sweeps.grid.plan_points`.
     out : Path
         The sweep folder.
     meta : dict
         Written to ``sweep.json``: scenario, model, swept keys, seeds, default axes.
     workers : int
-        Worker processes (process pool or LocalCluster).
+        Worker processes (process pool or LocalCluster); with 1 and no Dask the points run in
+        this process.
     dask : str, optional
         ``"local"`` or a Dask scheduler address.
     progress : bool
@@ -169,7 +170,7 @@ def run_sweep(
     """
     from tqdm import tqdm
 
-    from etcsim.sweep.figures import draw_sweep
+    from etcsim.sweeps.figures import draw_sweep
 
     out = Path(out)
     folder = out / "points"
@@ -187,7 +188,13 @@ def run_sweep(
         leave=False,
     )
     with bar:
-        if todo:
+        if todo and workers == 1 and dask is None:
+            # One worker: the points run here, in order. No process starts, and a script or a
+            # notebook that runs the sweep is not re-imported by spawned children.
+            for p in todo:
+                run_point(p.resolved, str(folder / p.id))
+                bar.update(1)
+        elif todo:
             with executor(workers, dask) as pool:
                 futures = [pool.submit(run_point, p.resolved, str(folder / p.id)) for p in todo]
                 for future in cf.as_completed(futures):

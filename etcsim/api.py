@@ -1,0 +1,315 @@
+"""The Python API: `load`, `run` and `sweep`, for notebooks and scripts.
+
+The command line is a thin layer over these three calls. Errors are the exception classes the
+CLI turns into one-line messages (`etcsim.errors`): a bad scenario raises `ScenarioError`, whose
+``file`` and ``key`` attributes say where.
+
+Examples
+--------
+>>> import etcsim
+>>> r = etcsim.run("rendezvous", overrides={"rendezvous.threshold.value": 0.2})
+>>> r.summary["totals"]["broadcasts"]  # doctest: +SKIP
+>>> s = etcsim.sweep("cpf_delay_coordination", grid={"cpf.threshold.c0": [0.002, 0.01]},
+...                  out="runs/study")  # doctest: +SKIP
+>>> s.plot()  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pyarrow as pa
+
+from etcsim.errors import ScenarioError
+from etcsim.runner import RunResult, simulate
+from etcsim.scenario.loader import apply_overrides, load_raw, load_scenario, parse_scenario
+from etcsim.scenario.schema import Scenario
+from etcsim.shipped import resolve_scenario
+
+__all__ = ["Run", "Sweep", "load", "run", "run_planned_sweep", "sweep"]
+
+
+def _override_strings(overrides: Mapping[str, object] | None) -> list[str]:
+    """``{"a.b": value}`` as the CLI's ``a.b=value`` items (values as JSON, which is YAML)."""
+    items = []
+    for key, value in (overrides or {}).items():
+        if not isinstance(key, str) or not key:
+            raise ScenarioError("<overrides>", str(key), "expected a dotted key path string")
+        value = value.tolist() if hasattr(value, "tolist") else value
+        items.append(f"{key}={json.dumps(value)}")
+    return items
+
+
+def load(
+    scenario: str | Path,
+    *,
+    overrides: Mapping[str, object] | None = None,
+    seed: int | None = None,
+) -> Scenario:
+    """Load and validate a scenario.
+
+    Parameters
+    ----------
+    scenario : str or Path
+        A scenario file, or the name of a shipped scenario (``"cpf_delay"``).
+    overrides : mapping, optional
+        ``{"key.path": value}``, the ``--set`` of the command line.
+    seed : int, optional
+        Root seed, replacing the scenario's.
+
+    Returns
+    -------
+    Scenario
+        The resolved, typed scenario.
+
+    Raises
+    ------
+    ScenarioError
+        Bad input, with the file, the key and what was expected.
+    """
+    return load_scenario(resolve_scenario(scenario), _override_strings(overrides), seed)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One finished run, in memory: its tables, summary and scenario.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The resolved scenario.
+    events, signals, records : pyarrow.Table
+        The event log, the signals on the output grid and the per-event records, as in the
+        run folder (``.to_pandas()`` gives a DataFrame when pandas is installed).
+    summary : dict
+        What ``summary.json`` holds.
+    """
+
+    result: RunResult = field(repr=False)
+
+    @property
+    def scenario(self) -> Scenario:
+        return self.result.scenario
+
+    @property
+    def events(self) -> pa.Table:
+        return self.result.events
+
+    @property
+    def signals(self) -> pa.Table:
+        return self.result.signals
+
+    @property
+    def records(self) -> pa.Table:
+        return self.result.records
+
+    @property
+    def summary(self) -> dict:
+        return self.result.summary
+
+    @property
+    def metrics(self) -> dict:
+        """The model's metrics (``summary["metrics"]``)."""
+        return self.result.summary["metrics"]
+
+    def write(self, folder: str | Path) -> Path:
+        """Write the run folder (atomically), as ``etcsim run --out folder`` does."""
+        from etcsim.results import write_run
+
+        return write_run(self.result, Path(folder))
+
+    def figures(self, folder: str | Path) -> list[Path]:
+        """Draw the model's figures into `folder`; returns their paths."""
+        from etcsim.results import draw_figures
+
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        return draw_figures(self.result, folder)
+
+    def __repr__(self) -> str:
+        totals = self.summary["totals"]
+        return (
+            f"Run({self.scenario.name!r}, model={self.scenario.model!r}, "
+            f"broadcasts={totals['broadcasts']}, t_end={self.summary['t_end']})"
+        )
+
+
+def run(
+    scenario: str | Path | Scenario,
+    *,
+    overrides: Mapping[str, object] | None = None,
+    seed: int | None = None,
+    out: str | Path | None = None,
+    plot: bool = False,
+    progress: bool = False,
+) -> Run:
+    """Simulate a scenario.
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+        A file, a shipped scenario's name, or a scenario from `load`.
+    overrides, seed
+        As in `load` (not with a `Scenario`).
+    out : str or Path, optional
+        Write the run folder there, as the command line does; None keeps everything in memory.
+    plot : bool
+        Also draw the figures into ``out/figures`` (needs `out`; else use `Run.figures`).
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    Run
+    """
+    if isinstance(scenario, Scenario):
+        if overrides or seed is not None:
+            raise TypeError("overrides and seed apply to a scenario file, not to a Scenario")
+    else:
+        scenario = load(scenario, overrides=overrides, seed=seed)
+    if plot and out is None:
+        raise TypeError("plot=True needs out=FOLDER; Run.figures(folder) draws them later")
+    if progress:
+        from tqdm import tqdm
+
+        bar_format = "{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]"
+        with tqdm(
+            total=scenario.horizon,
+            delay=2.0,
+            file=sys.stderr,
+            leave=False,
+            bar_format=bar_format,
+            disable=None,
+        ) as bar:
+            result = simulate(scenario, progress=lambda t: bar.update(t - bar.n))
+    else:
+        result = simulate(scenario)
+    if out is not None:
+        from etcsim.results import write_run
+
+        write_run(result, Path(out), plot=plot)
+    return Run(result)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A finished sweep: its folder and its summary table (one row per point).
+
+    Attributes
+    ----------
+    folder : Path
+        The sweep folder (``summary.parquet``, ``sweep.json``, ``points/``, figures).
+    table : pyarrow.Table
+        ``summary.parquet``: point id, swept values, seed, totals and metrics.
+    ran, skipped : int
+        Points run by this call, and points found finished (a resumed sweep).
+    """
+
+    folder: Path
+    table: pa.Table
+    ran: int
+    skipped: int
+
+    def plot(self, x: str | None = None, y: str | None = None, by: str | None = None):
+        """Redraw the sweep's charts with other columns (``etcsim plot``); returns the paths."""
+        from etcsim.sweeps.figures import draw_sweep
+
+        return draw_sweep(self.folder, x, y, by)
+
+
+def sweep(
+    scenario: str | Path,
+    *,
+    out: str | Path,
+    grid: Mapping[str, Sequence | str] | None = None,
+    zipped: Mapping[str, Sequence | str] | None = None,
+    seeds: int | Sequence[int] | str | None = None,
+    seed: int | None = None,
+    overrides: Mapping[str, object] | None = None,
+    workers: int = 1,
+    dask: str | None = None,
+    progress: bool = False,
+) -> Sweep:
+    """Run a grid (and/or zip) of overrides times seeds; finished points are skipped.
+
+    Parameters
+    ----------
+    scenario : str or Path
+        A file or a shipped scenario's name; its ``sweep:`` block adds to `grid` and `zipped`.
+    out : str or Path
+        The sweep folder.
+    grid, zipped : mapping, optional
+        ``{"key.path": values}``: every combination of the grid's values, or the zipped lists
+        together. Values are lists or the CLI's notation (``"logspace(-3, -1, 5)"``).
+    seeds : int, sequence of int or str, optional
+        A count of seeds spawned from the root seed, or the seeds themselves; default the sweep
+        block's, else 1.
+    seed : int, optional
+        The sweep's root seed (default the scenario's).
+    overrides : mapping, optional
+        Applied to the scenario before sweeping.
+    workers : int
+        Worker processes (or Dask workers with ``dask="local"``).
+    dask : str, optional
+        A Dask scheduler address, or ``"local"`` for a `distributed.LocalCluster`.
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    Sweep
+    """
+    from etcsim.sweeps.grid import parse_seeds, parse_values, sweep_axes
+
+    path = resolve_scenario(scenario)
+    file = str(path)
+    base = apply_overrides(load_raw(path), _override_strings(overrides))
+    parsed = parse_scenario(base, file)
+    block = parsed.sweep
+    axes = sweep_axes(block, [], [], file)
+    for option, given in (("grid", grid), ("zip", zipped)):
+        for key, values in (given or {}).items():
+            where = ("<arguments>", f"{option}.{key}")
+            if key == "seed":
+                raise ScenarioError(*where, "expected seeds in seeds=, found seed as a swept key")
+            axes[option][key] = parse_values(values, where)
+    if not axes["grid"] and not axes["zip"] and seeds is None and block is None:
+        raise ScenarioError(file, "sweep", "expected grid, zipped, seeds or a sweep: block")
+    if seeds is not None:
+        seeds = parse_seeds(seeds, ("<arguments>", "seeds"))
+    else:
+        seeds = parse_seeds(block.seeds, (file, "sweep.seeds")) if block else 1
+    root = seed if seed is not None else parsed.seed
+    return run_planned_sweep(base, file, axes, seeds, root, Path(out), workers, dask, progress)
+
+
+def run_planned_sweep(base, file, axes, seeds, root, out, workers, dask, progress) -> Sweep:
+    """Plan the points of validated sweep axes and seeds, run them and collect the table.
+
+    The common tail of `sweep` and ``etcsim sweep``: `base` is the raw scenario mapping with its
+    overrides applied, `axes` ``{"grid": {...}, "zip": {...}}`` of parsed values, `seeds` a count
+    or the seeds themselves, `root` the root seed.
+    """
+    from etcsim.models import MODELS
+    from etcsim.sweeps.grid import plan_points
+    from etcsim.sweeps.runner import run_sweep
+
+    points = plan_points(base, file, axes["grid"], axes["zip"], seeds, root)
+    model = base.get("model")
+    mechanism = MODELS[model]
+    meta = {
+        "scenario": base.get("name"),
+        "model": model,
+        "source": file,
+        "keys": [*axes["grid"], *axes["zip"]],
+        "seeds": seeds,
+        "root_seed": root,
+        "error_metric": mechanism.error_metric,
+        "message_metric": getattr(mechanism, "message_metric", "broadcasts"),
+    }
+    result = run_sweep(points, out, meta, workers=workers, dask=dask, progress=progress)
+    return Sweep(out, result.table, result.ran, result.skipped)
