@@ -58,15 +58,27 @@ class ZenoError(SchedulingError):
     value : float
         The trigger function's value after the last reset.
     count : int
-        How many times it fired at that instant.
+        How many times it fired at that instant, or within `span`.
+    span : float
+        0 for refires at one instant; else the simulated time, in seconds, over which `count`
+        firings accumulated (inter-event times shrinking towards an accumulation point).
     """
 
-    def __init__(self, agent: int, t: float, trigger: str, value: float, count: int) -> None:
+    def __init__(
+        self, agent: int, t: float, trigger: str, value: float, count: int, span: float = 0.0
+    ) -> None:
         # simpy re-raises a process's exception as type(exc)(*exc.args): keep args complete.
-        super().__init__(agent, t, trigger, value, count)
+        super().__init__(agent, t, trigger, value, count, span)
         self.agent, self.t, self.trigger, self.value, self.count = agent, t, trigger, value, count
+        self.span = span
 
     def __str__(self) -> str:
+        if self.span > 0:
+            return (
+                f"error: zeno: agent {self.agent} fired trigger '{self.trigger}' {self.count} "
+                f"times within {self.span:.3g} s up to t={self.t:.12g} s (accumulating events; "
+                "see solver.zeno_burst)"
+            )
         return (
             f"error: zeno: agent {self.agent} fired trigger '{self.trigger}' {self.count} times "
             f"at t={self.t:.12g} s (trigger value {self.value:.3g} after the last reset)"

@@ -16,6 +16,8 @@ A mechanism is a module-level object with:
   ``distance`` delay model needs (checked by the loader);
 * optionally ``info(scenario) -> dict`` for ``etcsim info``;
 * optionally ``design_report(scenario) -> dict`` for ``etcsim design``;
+* optionally ``tick_periods(scenario) -> {key: period}``: the periodic grids the model will run,
+  which the loader holds to ``solver.max_ticks`` instants over the horizon;
 * optionally ``sampling_period(scenario) -> float``: ``monitoring.Ts`` of sampled monitoring
   where neither the file nor the command line gives one (the loader applies it).
 

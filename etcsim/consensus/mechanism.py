@@ -232,6 +232,11 @@ class _Consensus:
     Params = ConsensusParams
     error_metric = "xi_norm_max_tail"  # the default error axis of sweep charts
 
+    def tick_periods(self, scenario) -> dict[str, float]:
+        """The periodic law's broadcast grid."""
+        p = scenario.params
+        return {"consensus.period": p.period} if p.law == "periodic" else {}
+
     def check(self, scenario) -> list[tuple[str, str]]:
         """Graph strongly connected with N agents; ETC floor c_l > 0; a feasible design."""
         p = scenario.params

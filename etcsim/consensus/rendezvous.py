@@ -71,6 +71,11 @@ class _Rendezvous:
     Params = RendezvousParams
     error_metric = "disagreement_final"  # the default error axis of sweep charts
 
+    def tick_periods(self, scenario) -> dict[str, float]:
+        """The periodic broadcast grid."""
+        p = scenario.params
+        return {"rendezvous.period": p.period} if p.communication == "periodic" else {}
+
     def check(self, scenario) -> list[tuple[str, str]]:
         """The graph is strongly connected and matches the number of agents."""
         n = len(scenario.params.initial_positions)

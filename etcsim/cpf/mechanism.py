@@ -229,6 +229,14 @@ class _Cpf:
         following has none."""
         return self.full
 
+    def tick_periods(self, scenario) -> dict[str, float]:
+        """MPC ticks (full loop) and periodic broadcasts."""
+        p = scenario.params
+        periods = {"cpf.tick": p.tick} if self.full else {}
+        if p.comm.mode == "periodic":
+            periods["cpf.comm.period"] = p.comm.period
+        return periods
+
     def sampling_period(self, scenario) -> float:
         """Sampled monitoring checks the trigger once per MPC tick (Algorithm 3.1)."""
         return scenario.params.tick

@@ -25,6 +25,7 @@ stays in simpy's heap until it falls due and is then ignored; such stale alarms 
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 import simpy
@@ -89,6 +90,7 @@ class HybridAgent:
         self._z = np.array(behaviour.z0, dtype=float)
         self._last_seq: dict[tuple[int, str], int] = {}
         self._fired: dict[int, tuple[float, int]] = {}
+        self._bursts: dict[int, deque] = {}
         triggers = behaviour.triggers
         self._exact = [k for k, tr in enumerate(triggers) if tr.mode == "exact"]
         self._sampled = [k for k, tr in enumerate(triggers) if tr.mode == "sampled"]
@@ -296,13 +298,21 @@ class HybridAgent:
             z = self._apply(t, b.on_trigger(t, z, b.triggers[fire].name), "trigger")
 
     def _count_firing(self, t: float, z: np.ndarray, k: int) -> None:
+        """Zeno guards: refires at one instant, and firings accumulating in a short window."""
         solver = self.sim.solver
         t_last, count = self._fired.get(k, (-math.inf, 0))
         count = count + 1 if t - t_last <= solver.zeno_window else 1
         self._fired[k] = (t, count)
+        trig = self.behaviour.triggers[k]
         if count > solver.zeno_max_refires:
-            trig = self.behaviour.triggers[k]
             raise ZenoError(self.index + 1, t, trig.name, float(trig.g(t, z)), count)
+        if trig.mode != "exact":
+            return  # a sampled trigger fires at most once per check: periodic, not Zeno
+        recent = self._bursts.setdefault(k, deque(maxlen=solver.zeno_burst))
+        recent.append(t)
+        if len(recent) == solver.zeno_burst and t - recent[0] <= solver.zeno_burst_window:
+            value = float(trig.g(t, z))
+            raise ZenoError(self.index + 1, t, trig.name, value, len(recent), t - recent[0])
 
     def _accept(self, delivery: Delivery) -> bool:
         msg = delivery.msg

@@ -42,6 +42,15 @@ class SolverSpec:
         10, doc="firings of one trigger at one instant before the run stops (Zeno)", ge=1
     )
     zeno_window: float = param(1e-9, doc="firings closer than this count as one instant, s", ge=0.0)
+    zeno_burst: int = param(
+        100, doc="firings of one exact trigger within zeno_burst_window that stop the run", ge=2
+    )
+    zeno_burst_window: float = param(
+        1e-3, doc="window of simulated time for accumulating firings (Zeno), in s", gt=0.0
+    )
+    max_ticks: float = param(
+        1e7, doc="most instants of any periodic grid (ticks, sampling) over the horizon", gt=0.0
+    )
 
 
 @config

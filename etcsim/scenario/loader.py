@@ -138,7 +138,8 @@ def parse_scenario(data: dict, file: str) -> Scenario:
     params = build(mechanism.Params, section, file, key)
     scenario = dataclasses.replace(scenario, params=params)
     scenario = _model_sampling_period(scenario, mechanism, data.get("monitoring"))
-    for key, message in [*_positions_check(scenario, mechanism), *mechanism.check(scenario)]:
+    found = [*_positions_check(scenario, mechanism), *_tick_check(scenario, mechanism)]
+    for key, message in [*found, *mechanism.check(scenario)]:
         raise ScenarioError(file, key, message)
     return scenario
 
@@ -151,6 +152,24 @@ def _model_sampling_period(scenario: Scenario, mechanism, given: Any) -> Scenari
         return scenario
     period = mechanism.sampling_period(scenario)
     return dataclasses.replace(scenario, monitoring=dataclasses.replace(monitoring, Ts=period))
+
+
+def _tick_check(scenario: Scenario, mechanism) -> list[tuple[str, str]]:
+    """No periodic grid (sampled monitoring, a model's ticks) has more instants over the horizon
+    than ``solver.max_ticks``: an absurd period would otherwise run for ever."""
+    periods = dict(mechanism.tick_periods(scenario)) if hasattr(mechanism, "tick_periods") else {}
+    if scenario.monitoring.mode == "sampled":
+        periods["monitoring.Ts"] = scenario.monitoring.Ts
+    limit = scenario.solver.max_ticks
+    return [
+        (
+            key,
+            f"expected at most solver.max_ticks = {limit:g} instants over the horizon, "
+            f"found {scenario.horizon / period:.3g} (period {period:g} s)",
+        )
+        for key, period in periods.items()
+        if scenario.horizon / period > limit
+    ]
 
 
 def _positions_check(scenario: Scenario, mechanism) -> list[tuple[str, str]]:
