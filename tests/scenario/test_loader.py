@@ -59,7 +59,8 @@ def test_resolved_yaml_loads_back_to_the_same_scenario(tmp_path):
         ),
         (
             "name: x\nmodel: flocking\nhorizon: 1\ngraph: {edges: [[1,2]]}\n",
-            r"x\.yaml: model: expected one of rendezvous, consensus, cpf, coordination, "
+            # The built-in models first; an installed plug-in may follow them.
+            r"x\.yaml: model: expected one of rendezvous, consensus, cpf, coordination(, \w+)*, "
             r"found 'flocking'",
         ),
         (
