@@ -173,6 +173,10 @@ def run(
         scenario = load(scenario, overrides=overrides, seed=seed)
     if plot and out is None:
         raise TypeError("plot=True needs out=FOLDER; Run.figures(folder) draws them later")
+    if out is not None:
+        from etcsim.results import recover
+
+        recover(Path(out))
     if progress:
         from tqdm import tqdm
 

@@ -27,13 +27,14 @@ from etcsim.models import MODELS
 from etcsim.runner import RunResult, simulate
 from etcsim.scenario.loader import dump_scenario
 
-__all__ = ["draw_figures", "write_run"]
+__all__ = ["draw_figures", "recover", "write_run"]
 
 
 def write_run(result: RunResult, out: Path, *, plot: bool = False) -> Path:
     """Write the run folder of `result` at `out`, atomically; returns `out`."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    recover(out)
     tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
@@ -53,6 +54,41 @@ def write_run(result: RunResult, out: Path, *, plot: bool = False) -> Path:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def recover(out: Path) -> None:
+    """Clean up after a writer of `out` that was killed: its hidden folders, and a missing `out`.
+
+    A ``.NAME.partial-PID`` or ``.NAME.old-PID`` of a process that is gone is removed. A kill
+    between the two renames of the swap leaves no `out`: the dead writer's new folder takes its
+    place if it is complete (it holds ``summary.json``), else the old one is put back.
+    """
+    out = Path(out)
+    if not out.parent.is_dir():
+        return
+    dead = {"partial": [], "old": []}
+    for path in out.parent.glob(f".{out.name}.*-*"):
+        kind, _, pid = path.name[len(out.name) + 2 :].rpartition("-")
+        if kind in dead and pid.isdigit() and not _alive(int(pid)):
+            dead[kind].append(path)
+    if not out.exists():
+        complete = [p for p in dead["partial"] if (p / "summary.json").is_file()]
+        for candidate in (*complete, *dead["old"]):
+            os.replace(candidate, out)
+            break
+    for path in (*dead["partial"], *dead["old"]):
+        if path.exists():
+            shutil.rmtree(path, ignore_errors=True)
 
 
 def draw_figures(result: RunResult, folder: Path) -> list[Path]:

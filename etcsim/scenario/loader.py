@@ -20,6 +20,8 @@ OVERRIDE_FILE = "<command line>"
 
 
 def _read_yaml(path: Path) -> dict:
+    if path.is_dir():
+        raise ScenarioError(str(path), "", "expected a scenario file, found a directory")
     if not path.is_file():
         raise ScenarioError(str(path), "", "file not found")
     try:
