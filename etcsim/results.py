@@ -83,9 +83,9 @@ def recover(out: Path) -> None:
             dead[kind].append(path)
     if not out.exists():
         complete = [p for p in dead["partial"] if (p / "summary.json").is_file()]
-        for candidate in (*complete, *dead["old"]):
-            os.replace(candidate, out)
-            break
+        candidates = complete + dead["old"]
+        if candidates:
+            os.replace(candidates[0], out)
     for path in (*dead["partial"], *dead["old"]):
         if path.exists():
             shutil.rmtree(path, ignore_errors=True)

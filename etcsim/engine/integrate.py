@@ -46,11 +46,12 @@ _MAX_EIGVEC_COND = 1e8
 _CHECKS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
 # Fewest windows of an LTI scan, so that every window has a sampled second difference.
 _MIN_WINDOWS = 4
-# NOTE: RK23/RK45 interpolate as y_old + h Q p(x), p the powers x, x^2, .. of x = (t - t_old)/h.
+# NOTE: RK23/RK45 (interpolant orders 2 and 3) interpolate as y_old + h Q p(x), p the powers
+# x, x^2, .. of x = (t - t_old)/h.
 # At the fixed check fractions p is a constant matrix: one product per step instead of the
 # interpolant's own set-up, which costs as much as the rest of the per-step check.
 _CHECK_POWERS = {
-    order: np.cumprod(np.tile(_CHECKS[1:], (order + 1, 1)), axis=0) for order in (2, 3, 4)
+    order: np.cumprod(np.tile(_CHECKS[1:], (order + 1, 1)), axis=0) for order in (2, 3)
 }
 _SOLVERS = {
     name: getattr(integrate, name) for name in ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
