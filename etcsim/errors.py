@@ -6,7 +6,7 @@ with status 1; anything else is a bug and keeps its traceback.
 
 from __future__ import annotations
 
-__all__ = ["EtcsimError", "ScenarioError", "SchedulingError", "ZenoError"]
+__all__ = ["EtcsimError", "FilterDivergence", "ScenarioError", "SchedulingError", "ZenoError"]
 
 
 class EtcsimError(Exception):
@@ -82,4 +82,31 @@ class ZenoError(SchedulingError):
         return (
             f"error: zeno: agent {self.agent} fired trigger '{self.trigger}' {self.count} times "
             f"at t={self.t:.12g} s (trigger value {self.value:.3g} after the last reset)"
+        )
+
+
+class FilterDivergence(EtcsimError, RuntimeError):
+    """A filter's covariance stopped being symmetric positive definite during a run.
+
+    Parameters
+    ----------
+    agent : int
+        The agent's 1-based id.
+    t : float
+        The instant, in seconds.
+    filter : str
+        The filter's name (``ekf``, ``kf_ltv``).
+    reason : str
+        What the estimate's check found.
+    """
+
+    def __init__(self, agent: int, t: float, filter: str, reason: str) -> None:
+        # simpy re-raises a process's exception as type(exc)(*exc.args): keep args complete.
+        super().__init__(agent, t, filter, reason)
+        self.agent, self.t, self.filter, self.reason = agent, t, filter, reason
+
+    def __str__(self) -> str:
+        return (
+            f"error: filter '{self.filter}' of agent {self.agent} failed at t={self.t:.12g} s: "
+            f"{self.reason}"
         )

@@ -42,6 +42,7 @@ from typing import Any
 from etcsim.consensus.mechanism import CONSENSUS
 from etcsim.consensus.rendezvous import RENDEZVOUS
 from etcsim.cpf.mechanism import COORDINATION, CPF
+from etcsim.observability.mechanism import RANGING
 
 __all__ = [
     "BUILTIN_MODELS",
@@ -59,6 +60,7 @@ BUILTIN_MODELS = {
     "consensus": CONSENSUS,
     "cpf": CPF,
     "coordination": COORDINATION,
+    "ranging": RANGING,
 }
 """The models shipped with etcsim, which the README's scenario reference documents."""
 

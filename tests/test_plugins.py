@@ -21,6 +21,7 @@ import scipy.linalg
 import yaml
 
 from etcsim.engine import Topology
+from etcsim.models import BUILTIN_MODELS
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "tools" / "examples" / "custom_mechanism"
 SCENARIO = EXAMPLE / "scenarios" / "double_integrator.yaml"
@@ -87,12 +88,10 @@ def test_list_models_names_each_origin_and_each_broken_plugin(site, tmp_path):
     done = _etcsim(site, "list", "--models", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     rows = [line.split() for line in done.stdout.splitlines()]
-    assert rows[:4] == [
-        [name, "built-in"] for name in ("rendezvous", "consensus", "cpf", "coordination")
-    ]
+    assert rows[: len(BUILTIN_MODELS)] == [[name, "built-in"] for name in BUILTIN_MODELS]
     assert ["double_integrator", "etcsim-double-integrator", "0.1.0"] in rows
     lines = done.stdout.splitlines()
-    assert len(lines) == 5 + len(BROKEN)
+    assert len(lines) == len(BUILTIN_MODELS) + 1 + len(BROKEN)
     for entry_point, reason in BROKEN.items():
         (line,) = [line for line in lines if f"'{entry_point}'" in line]
         assert line.endswith(f"(etcsim-broken-plugin 0.0.1): {reason}")
@@ -164,7 +163,7 @@ def test_a_scenario_on_a_broken_plugin_is_one_line_on_model(site, tmp_path):
     done = _etcsim(site, "validate", str(path), cwd=tmp_path)
     assert done.returncode == 2
     assert done.stderr.splitlines() == [
-        f"error: {path}: model: expected one of rendezvous, consensus, cpf, coordination, "
+        f"error: {path}: model: expected one of {', '.join(BUILTIN_MODELS)}, "
         "double_integrator, found 'no_contract' (plug-in 'no_contract = json:JSONDecoder' "
         f"(etcsim-broken-plugin 0.0.1): {BROKEN['no_contract = json:JSONDecoder']})"
     ]

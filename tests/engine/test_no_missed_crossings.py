@@ -184,5 +184,8 @@ def test_issue_reproduction_fires_agent_5_on_time(tolerances, tol):
 @pytest.mark.parametrize("path", shipped_scenarios(), ids=lambda p: p.stem)
 def test_shipped_scenarios_report_no_violation(path):
     """The first second of every shipped scenario: zero invariant violations."""
-    run = simulate(load_scenario(path, ["horizon=1.0"]))
+    short = ["horizon=1.0"]
+    if load_scenario(path).model == "ranging":
+        short.append("ranging.tail=1.0")  # the metrics' tail window lies inside the horizon
+    run = simulate(load_scenario(path, short))
     assert run.summary["totals"]["violations"] == 0
