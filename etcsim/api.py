@@ -82,9 +82,11 @@ class Run:
     ----------
     scenario : Scenario
         The resolved scenario.
-    events, signals, records : pyarrow.Table
-        The event log, the signals on the output grid and the per-event records, as in the
-        run folder (``.to_pandas()`` gives a DataFrame when pandas is installed).
+    events, signals, estimates, records : pyarrow.Table
+        The event log, the signals on the output grid, the agents' estimates of their
+        neighbours on that grid (one row per t, agent and neighbour; only the key columns with
+        ``output.estimates: false``) and the per-event records, as in the run folder
+        (``.to_pandas()`` gives a DataFrame when pandas is installed).
     summary : dict
         What ``summary.json`` holds.
     """
@@ -102,6 +104,10 @@ class Run:
     @property
     def signals(self) -> pa.Table:
         return self.result.signals
+
+    @property
+    def estimates(self) -> pa.Table:
+        return self.result.estimates
 
     @property
     def records(self) -> pa.Table:
@@ -205,6 +211,8 @@ class Sweep:
 
     Attributes
     ----------
+    name : str
+        The scenario's name.
     folder : Path
         The sweep folder (``summary.parquet``, ``sweep.json``, ``points/``, figures).
     table : pyarrow.Table
@@ -213,6 +221,7 @@ class Sweep:
         Points run by this call, and points found finished (a resumed sweep).
     """
 
+    name: str
     folder: Path
     table: pa.Table
     ran: int
@@ -237,6 +246,7 @@ def sweep(
     workers: int = 1,
     dask: str | None = None,
     progress: bool = False,
+    max_points: int | None = None,
 ) -> Sweep:
     """Run a grid (and/or zip) of overrides times seeds; finished points are skipped.
 
@@ -262,47 +272,83 @@ def sweep(
         A Dask scheduler address, or ``"local"`` for a `distributed.LocalCluster`.
     progress : bool
         Show a progress bar on stderr.
+    max_points : int, optional
+        Refuse a sweep of more points (default `etcsim.sweeps.grid.MAX_POINTS`), counted
+        before any is planned.
 
     Returns
     -------
     Sweep
-    """
-    from etcsim.sweeps.grid import parse_seeds, parse_values, sweep_axes
 
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C, after writing ``summary.parquet`` of the points that finished; its message
+        says how many.
+    """
+    return run_planned_sweep(
+        scenario,
+        _override_strings(overrides),
+        {"grid": dict(grid or {}), "zip": dict(zipped or {})},
+        seeds,
+        seed,
+        out,
+        workers=workers,
+        dask=dask,
+        progress=progress,
+        max_points=max_points,
+        source=("<arguments>", "{option}.{key}", "seeds"),
+    )
+
+
+def run_planned_sweep(
+    scenario,
+    overrides: Sequence[str],
+    given: dict,
+    seeds,
+    seed: int | None,
+    out,
+    *,
+    workers: int,
+    dask: str | None,
+    progress: bool,
+    max_points: int | None,
+    source: tuple[str, str, str],
+) -> Sweep:
+    """Plan, run and collect a sweep: the common body of `sweep` and ``etcsim sweep``.
+
+    `given` holds the caller's swept values ``{"grid": {key: spec}, "zip": {key: spec}}``
+    (lists or range strings), which replace the scenario's ``sweep:`` block key by key;
+    `source` names them in error messages: the origin, the key's pattern and the seeds' key.
+    """
+    from etcsim.models import MODELS
+    from etcsim.sweeps.grid import MAX_POINTS, block_axes, parse_seeds, parse_values, plan_points
+    from etcsim.sweeps.runner import run_sweep
+
+    limit = max_points or MAX_POINTS
+    origin, key_pattern, seeds_key = source
     path = resolve_scenario(scenario)
     file = str(path)
-    base = apply_overrides(load_raw(path), _override_strings(overrides))
+    base = apply_overrides(load_raw(path), overrides)
     parsed = parse_scenario(base, file)
     block = parsed.sweep
-    axes = sweep_axes(block, [], [], file)
-    for option, given in (("grid", grid), ("zip", zipped)):
-        for key, values in (given or {}).items():
-            where = ("<arguments>", f"{option}.{key}")
+    axes = block_axes(block, file, limit)
+    for option, values in given.items():
+        for key, spec in values.items():
+            where = (origin, key_pattern.format(option=option, key=key))
             if key == "seed":
                 raise ScenarioError(*where, "expected seeds in seeds=, found seed as a swept key")
-            axes[option][key] = parse_values(values, where)
+            axes[option][key] = parse_values(spec, where, limit)
     if not axes["grid"] and not axes["zip"] and seeds is None and block is None:
-        raise ScenarioError(file, "sweep", "expected grid, zipped, seeds or a sweep: block")
+        raise ScenarioError(
+            file, "sweep", "expected a grid, a zip, seeds or a sweep: block, found none"
+        )
     if seeds is not None:
-        seeds = parse_seeds(seeds, ("<arguments>", "seeds"))
+        seeds = parse_seeds(seeds, (origin, seeds_key))
     else:
         seeds = parse_seeds(block.seeds, (file, "sweep.seeds")) if block else 1
     root = seed if seed is not None else parsed.seed
-    return run_planned_sweep(base, file, axes, seeds, root, Path(out), workers, dask, progress)
-
-
-def run_planned_sweep(base, file, axes, seeds, root, out, workers, dask, progress) -> Sweep:
-    """Plan the points of validated sweep axes and seeds, run them and collect the table.
-
-    The common tail of `sweep` and ``etcsim sweep``: `base` is the raw scenario mapping with its
-    overrides applied, `axes` ``{"grid": {...}, "zip": {...}}`` of parsed values, `seeds` a count
-    or the seeds themselves, `root` the root seed.
-    """
-    from etcsim.models import MODELS
-    from etcsim.sweeps.grid import plan_points
-    from etcsim.sweeps.runner import run_sweep
-
-    points = plan_points(base, file, axes["grid"], axes["zip"], seeds, root)
+    points = plan_points(base, file, axes["grid"], axes["zip"], seeds, root, limit)
     model = base.get("model")
     mechanism = MODELS[model]
     meta = {
@@ -315,5 +361,6 @@ def run_planned_sweep(base, file, axes, seeds, root, out, workers, dask, progres
         "error_metric": mechanism.error_metric,
         "message_metric": getattr(mechanism, "message_metric", "broadcasts"),
     }
+    out = Path(out) if out is not None else Path("runs") / f"{parsed.name}-sweep"
     result = run_sweep(points, out, meta, workers=workers, dask=dask, progress=progress)
-    return Sweep(out, result.table, result.ran, result.skipped)
+    return Sweep(parsed.name, out, result.table, result.ran, result.skipped)

@@ -20,8 +20,26 @@ from etcsim.shipped import shipped_scenarios
 __all__ = ["main", "shipped_scenarios"]
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line and exit status 2, like bad input."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def _positive(text: str) -> int:
+    """An integer >= 1 (argparse type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {value}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="etcsim", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="etcsim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scenario and write its run folder")
     run.add_argument("scenario", help="scenario file, or the name of a shipped scenario")
@@ -74,7 +92,14 @@ def _parser() -> argparse.ArgumentParser:
         "e.g. 10,11,12 or range(10,20) (default: the sweep block's, or 1)",
     )
     sw.add_argument("--seed", type=int, help="root seed of the sweep (default: the scenario's)")
-    sw.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes")
+    sw.add_argument(
+        "--workers", type=_positive, default=os.cpu_count() or 1, help="worker processes"
+    )
+    sw.add_argument(
+        "--max-points",
+        type=_positive,
+        help="refuse a sweep of more points than this before planning it (default 100000)",
+    )
     sw.add_argument(
         "--dask",
         metavar="ADDRESS|local",
@@ -199,39 +224,49 @@ def _info_text(value) -> str:
 
 def _cmd_sweep(args) -> int:
     from etcsim.api import run_planned_sweep
-    from etcsim.scenario import apply_overrides, load_raw, parse_scenario
-    from etcsim.sweeps.grid import parse_seeds, sweep_axes
+    from etcsim.sweeps.grid import split_arguments
 
-    path = _resolve(args.scenario)
-    file = str(path)
-    base = apply_overrides(load_raw(path), args.overrides)
-    scenario = parse_scenario(base, file)
-    block = scenario.sweep
-    axes = sweep_axes(block, args.grid, args.zip, file)
-    if not axes["grid"] and not axes["zip"] and args.seeds is None and block is None:
-        raise ScenarioError(
-            file, "sweep", "expected --grid, --zip, --seeds or a sweep: block, found none"
-        )
-    if args.seeds is not None:
-        seeds = parse_seeds(args.seeds, ("<command line>", "--seeds"))
-    else:
-        seeds = parse_seeds(block.seeds, (file, "sweep.seeds")) if block else 1
-    root = args.seed if args.seed is not None else scenario.seed
-    out = args.out or Path("runs") / f"{scenario.name}-sweep"
-    result = run_planned_sweep(base, file, axes, seeds, root, out, args.workers, args.dask, True)
+    given = {
+        option: split_arguments(items, option)
+        for option, items in (("grid", args.grid), ("zip", args.zip))
+    }
+    result = run_planned_sweep(
+        _resolve(args.scenario),
+        args.overrides,
+        given,
+        args.seeds,
+        args.seed,
+        args.out,
+        workers=args.workers,
+        dask=args.dask,
+        progress=True,
+        max_points=args.max_points,
+        source=("<command line>", "{key}", "--seeds"),
+    )
     print(
-        f"{scenario.name}: {len(result.table)} points ({result.ran} run now, {result.skipped} "
-        f"already done) -> {out / 'summary.parquet'}"
+        f"{result.name}: {len(result.table)} points ({result.ran} run now, {result.skipped} "
+        f"already done) -> {result.folder / 'summary.parquet'}"
     )
     return 0
 
 
 def _cmd_plot(args) -> int:
+    import pyarrow as pa
+
     from etcsim.sweeps.figures import draw_sweep
 
-    if not (args.folder / "summary.parquet").is_file():
-        raise ScenarioError(str(args.folder), "", "expected a sweep folder with summary.parquet")
-    for path in draw_sweep(args.folder, args.x, args.y, args.by):
+    missing = [n for n in ("summary.parquet", "sweep.json") if not (args.folder / n).is_file()]
+    if missing:
+        found = ", ".join(missing)
+        raise ScenarioError(str(args.folder), "", f"expected a sweep folder, found no {found}")
+    try:
+        paths = draw_sweep(args.folder, args.x, args.y, args.by)
+    except (pa.ArrowInvalid, ValueError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ScenarioError(
+            str(args.folder), "", f"expected a readable sweep folder: {first}"
+        ) from None
+    for path in paths:
         print(path)
     return 0
 
@@ -260,9 +295,15 @@ def _list_models() -> int:
     return 0
 
 
+_INTERRUPTED = {"run": "no run folder written"}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``etcsim`` console script; returns the exit status."""
-    args = _parser().parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already printed in one line
+        return exc.code
     commands = {
         "run": _cmd_run,
         "validate": _cmd_validate,
@@ -281,6 +322,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except EtcsimError as exc:
         print(exc, file=sys.stderr)
         return 1
+    except KeyboardInterrupt as exc:
+        # Ctrl-C: one line and the shell's status for SIGINT; nothing half-written stays.
+        what = str(exc) or _INTERRUPTED.get(args.command, "")
+        print(f"error: interrupted{'; ' + what if what else ''}", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # The reader (e.g. `| head`) went away: not an error of ours.
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115

@@ -6,7 +6,14 @@ with status 1; anything else is a bug and keeps its traceback.
 
 from __future__ import annotations
 
-__all__ = ["EtcsimError", "FilterDivergence", "ScenarioError", "SchedulingError", "ZenoError"]
+__all__ = [
+    "EtcsimError",
+    "FilterDivergence",
+    "ScenarioError",
+    "SchedulingError",
+    "SolverError",
+    "ZenoError",
+]
 
 
 class EtcsimError(Exception):
@@ -109,4 +116,36 @@ class FilterDivergence(EtcsimError, RuntimeError):
         return (
             f"error: filter '{self.filter}' of agent {self.agent} failed at t={self.t:.12g} s: "
             f"{self.reason}"
+        )
+
+
+class SolverError(EtcsimError, RuntimeError):
+    """A segment's ODE solver failed, typically on a non-finite right-hand side.
+
+    Parameters
+    ----------
+    t : float
+        The instant the solver reached, in seconds.
+    method : str
+        The ``solver.method`` that failed.
+    reason : str
+        What the solver or the engine's check of the right-hand side found.
+    agent : int, optional
+        The agent's 1-based id, where the caller knows it (`for_agent`).
+    """
+
+    def __init__(self, t: float, method: str, reason: str, agent: int | None = None) -> None:
+        # simpy re-raises a process's exception as type(exc)(*exc.args): keep args complete.
+        super().__init__(t, method, reason, agent)
+        self.t, self.method, self.reason, self.agent = t, method, reason, agent
+
+    def for_agent(self, agent: int) -> SolverError:
+        """The same failure, naming the agent whose segment it was (1-based id)."""
+        return SolverError(self.t, self.method, self.reason, agent)
+
+    def __str__(self) -> str:
+        who = f" (agent {self.agent})" if self.agent is not None else ""
+        return (
+            f"error: solver {self.method} failed at t={self.t:.12g} s{who}: {self.reason}; "
+            "check the model's right-hand side there, or solver.method"
         )

@@ -8,7 +8,8 @@ A mechanism is a module-level object with:
 * ``behaviours(scenario, topology, topologies, seeds) -> list[Behaviour]``;
 * ``metrics(scenario, topology, events, signals, records, reports) -> dict``: the summary's
   ``metrics``, where ``records`` is the per-event records table and ``reports`` maps agent ids
-  to what each behaviour's ``report()`` returned;
+  to what each behaviour's ``report()`` returned; a ``metrics`` with a further parameter
+  ``estimates`` gets the estimates table there (one row per t, agent and neighbour);
 * ``figures(scenario, topology, events, signals, records, folder) -> list[Path]``;
 * ``error_metric``: the metric on the error axis of sweep charts;
 * optionally ``message_metric``: the column on their message axis (default ``broadcasts``);

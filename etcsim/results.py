@@ -5,9 +5,15 @@ Layout (the contract later tools read)::
     DIR/scenario.resolved.yaml   the fully resolved scenario; ``etcsim run`` accepts it as is
     DIR/events.parquet           t, kind (broadcast/deliver/drop/stale), agent, peer, seq, ...
     DIR/signals.parquet          t, agent and the mechanism's signals on the output grid
+    DIR/estimates.parquet        t, agent, neighbour and the agent's estimate of that neighbour
+                                 on the output grid (only with ``output.estimates``)
     DIR/records.parquet          t, agent, hook and the values that exist only at events
     DIR/summary.json             totals, per-agent counts and inter-event times, metrics
     DIR/figures/*.png            with --plot
+
+``estimates.parquet`` is there exactly when ``output.estimates`` is true, with only its key
+columns when the model holds no estimates (continuous communication, ranging): its absence says
+that estimates were not recorded, not that there were none.
 
 Everything is written into a hidden sibling folder that is renamed into place at the end, so
 an interrupted run never leaves a folder that looks complete, and a previous folder of the same
@@ -43,6 +49,8 @@ def write_run(result: RunResult, out: Path, *, plot: bool = False) -> Path:
         (tmp / "scenario.resolved.yaml").write_text(dump_scenario(result.scenario))
         pq.write_table(result.events, tmp / "events.parquet")
         pq.write_table(result.signals, tmp / "signals.parquet")
+        if result.scenario.output.estimates:
+            pq.write_table(result.estimates, tmp / "estimates.parquet")
         pq.write_table(result.records, tmp / "records.parquet")
         if plot:
             figures = tmp / "figures"

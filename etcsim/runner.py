@@ -1,7 +1,12 @@
-"""Run one scenario: build the topology and behaviours, simulate, compute the summary."""
+"""Run one scenario: build the topology and behaviours, simulate, compute the summary.
+
+A mechanism whose ``metrics`` has an ``estimates`` parameter gets the estimates table there
+(`etcsim.models`); the others are called as before, so plug-ins need not change.
+"""
 
 from __future__ import annotations
 
+import inspect
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -19,13 +24,19 @@ __all__ = ["RunResult", "simulate"]
 
 @dataclass(frozen=True)
 class RunResult:
-    """What one run produced: its tables and its summary."""
+    """What one run produced: its tables and its summary.
+
+    ``estimates`` is the long table of the agents' estimates of their neighbours, one row per
+    (t, agent, neighbour) (`etcsim.engine.trace.Trace.estimates_table`): only its key columns
+    when the run recorded none.
+    """
 
     scenario: Scenario
     topology: Topology
     events: pa.Table
     signals: pa.Table
     records: pa.Table
+    estimates: pa.Table
     summary: dict
     violations: tuple[tuple[float, int, str, float], ...] = ()
 
@@ -55,12 +66,15 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
     )
     trace = sim.run()
     events, signals, records = trace.events_table(), trace.signals_table(), trace.records_table()
+    estimates = trace.estimates_table()
     reports = {b.agent: b.report() for b in behaviours if hasattr(b, "report")}
     totals, agents = event_summary(events, topology.n)
     totals["violations"] = len(trace.violations)
     per_agent = Counter(v[1] for v in trace.violations)
     for i, counts in agents.items():
         counts["violations"] = per_agent[int(i) - 1]
+    takes_estimates = "estimates" in inspect.signature(mechanism.metrics).parameters
+    extra = {"estimates": estimates} if takes_estimates else {}
     summary = {
         "scenario": scenario.name,
         "model": scenario.model,
@@ -68,8 +82,10 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         "t_end": scenario.horizon,
         "totals": totals,
         "agents": agents,
-        "metrics": mechanism.metrics(scenario, topology, events, signals, records, reports),
+        "metrics": mechanism.metrics(
+            scenario, topology, events, signals, records, reports, **extra
+        ),
         "solver": dict(sorted(trace.counters.items())),
     }
     violations = tuple(trace.violations)
-    return RunResult(scenario, topology, events, signals, records, summary, violations)
+    return RunResult(scenario, topology, events, signals, records, estimates, summary, violations)

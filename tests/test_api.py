@@ -27,6 +27,7 @@ def test_run_a_shipped_scenario_in_memory(tmp_path, monkeypatch):
     assert not list(tmp_path.iterdir())
     direct = simulate(scenario("rendezvous"))
     assert r.summary == direct.summary and r.events.equals(direct.events)
+    assert r.estimates.equals(direct.estimates) and r.estimates.num_rows > 0
     assert r.metrics == r.summary["metrics"]
     totals = r.summary["totals"]
     assert r.events.num_rows == totals["broadcasts"] + totals["deliveries"]
@@ -41,7 +42,13 @@ def test_overrides_and_seed_are_the_command_line_set(tmp_path):
     cli = tmp_path / "cli"
     args = ["run", "rendezvous", "--out", str(cli), "--set", "rendezvous.threshold.value=0.2"]
     assert main([*args, "--seed", "3"]) == 0
-    for name in ("events.parquet", "signals.parquet", "records.parquet", "summary.json"):
+    for name in (
+        "events.parquet",
+        "signals.parquet",
+        "estimates.parquet",
+        "records.parquet",
+        "summary.json",
+    ):
         assert (api / name).read_bytes() == (cli / name).read_bytes(), name
     summary = json.loads((api / "summary.json").read_text())
     assert summary["seed"] == 3

@@ -1,4 +1,4 @@
-"""Metrics of a run, from its event log and its sampled signals (Arrow tables)."""
+"""Metrics of a run, from its event log, its sampled signals and estimates (Arrow tables)."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from etcsim.engine.topology import Topology
 __all__ = [
     "broadcast_times",
     "disagreement",
+    "estimate_gaps",
     "event_summary",
     "max_estimate_gap",
     "scalar_matrix",
@@ -57,25 +58,47 @@ def xi_norm(x: np.ndarray, topology: Topology) -> np.ndarray:
     return np.linalg.norm((x - centre[:, None, :]).reshape(len(x), -1), axis=1)
 
 
-def max_estimate_gap(signals: pa.Table, n_agents: int, reference: np.ndarray) -> float | None:
-    """max over agents i, neighbours j and the grid of ||est_ij - reference_j||.
+_BLOCK = 1 << 18  # rows per pass over an estimates table, the largest table of a run
 
-    `reference` has shape (k, N, d): the quantity each ``est<j>`` signal estimates (the sender's
-    replica, or its true state). None when the run recorded no estimates (``output.estimates``).
+
+def _estimate_columns(estimates: pa.Table) -> list[np.ndarray]:
+    """The components of the estimates, each shape (rows,): ``estimate`` or ``estimate_1..d``."""
+    names = estimates.column_names
+    if "estimate" in names:
+        return [estimates.column("estimate").to_numpy()]
+    count = sum(name.startswith("estimate_") for name in names)
+    return [estimates.column(f"estimate_{d + 1}").to_numpy() for d in range(count)]
+
+
+def estimate_gaps(estimates: pa.Table, t: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """||est_ij - reference_j|| at each row (t, agent i, neighbour j) of `estimates`, shape (rows,).
+
+    `reference` has shape (k, N, d) on the grid `t` (k,): the quantity each estimate estimates
+    (the sender's replica, or its true state), e.g. from `signal_matrix`. The rows go in blocks,
+    so the temporaries stay small however many links and instants the run has.
     """
-    worst = None
-    for j in range(n_agents):
-        name = f"est{j + 1}"
-        if name in signals.column_names:
-            est = scalar_matrix(signals, name, n_agents)[1][..., None]
-        elif f"{name}_1" in signals.column_names:
-            est = signal_matrix(signals, name, n_agents)[1]
-        else:
-            continue
-        gap = np.linalg.norm(est - reference[:, j : j + 1, :], axis=-1)
-        if np.isfinite(gap).any():
-            worst = max(worst or 0.0, float(np.nanmax(gap)))
-    return worst
+    times = estimates.column("t").to_numpy()
+    neighbours = estimates.column("neighbour").to_numpy()
+    columns = _estimate_columns(estimates)
+    gaps = np.empty(len(times))
+    for start in range(0, len(times), _BLOCK):
+        rows = slice(start, start + _BLOCK)
+        k = np.minimum(np.searchsorted(t, times[rows]), len(t) - 1)
+        if not np.array_equal(t[k], times[rows]):
+            raise ValueError("estimates are not on the grid of the reference")
+        values = np.stack([column[rows] for column in columns], axis=-1)
+        gaps[rows] = np.linalg.norm(values - reference[k, neighbours[rows] - 1], axis=-1)
+    return gaps
+
+
+def max_estimate_gap(estimates: pa.Table, t: np.ndarray, reference: np.ndarray) -> float | None:
+    """max over agents i, neighbours j and the grid of ||est_ij - reference_j|| (`estimate_gaps`).
+
+    None when the run recorded no estimates (``output.estimates``, or no links).
+    """
+    if not estimates.num_rows:
+        return None
+    return float(estimate_gaps(estimates, t, reference).max())
 
 
 def broadcast_times(events: pa.Table, n_agents: int) -> list[np.ndarray]:

@@ -61,7 +61,7 @@ class ConsensusAgent:
     delay_compensation : bool
         Propagate received states over the delay with the nominal model.
     record_estimates : bool
-        Report the neighbour estimates as ``est<j>`` signals.
+        Report the neighbour estimates xhat_ij (`sample_estimates`).
     ubar_step : float
         Step, in s, at which sup ||B u|| is sampled on every segment for the §6.5 bound;
         0 turns that diagnostic off.
@@ -260,7 +260,7 @@ class ConsensusAgent:
         return {"intervals": self.intervals}
 
     def sample(self, t, z):
-        """x, xhat, u, ||e||, h and the neighbour estimates est<j> on the output grid."""
+        """x, xhat, u, ||e|| and h on the output grid."""
         x, x_hat = self.state(z), self.replica(z)
         columns = {
             "x": x.T,
@@ -270,9 +270,13 @@ class ConsensusAgent:
         }
         if self.threshold is not None:
             columns["h"] = np.broadcast_to(self.threshold(t), np.shape(t))
-        for j in self.senders if self.record_estimates else ():
-            columns[f"est{j + 1}"] = self.estimate(z, j).T
         return {self.agent: columns}
+
+    def sample_estimates(self, t, z) -> dict[int, np.ndarray]:
+        """xhat_ij (2.24) of every possible sender j on the output grid, shape (k, n) each."""
+        if not self.record_estimates:
+            return {}
+        return {j: self.estimate(z, j).T for j in self.senders}
 
     def position(self, z: np.ndarray) -> np.ndarray:
         """The state x_i (its first components are positions in the vehicle examples)."""

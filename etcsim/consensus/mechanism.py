@@ -15,8 +15,9 @@ from etcsim.consensus.agent import ConsensusAgent, ConsensusNetwork
 from etcsim.consensus.bounds import iet_lower_bound, tau1_corrected, ultimate_bounds
 from etcsim.consensus.design import Design, DesignSpec, InfeasibleDesign, search, verify
 from etcsim.consensus.graph import algebraic_connectivity
-from etcsim.consensus.model import AgentModel, Nonlinearity, SineTerm, ZeroTerm
+from etcsim.consensus.model import AgentModel, ExpressionTerm, Nonlinearity, SineTerm, ZeroTerm
 from etcsim.engine.topology import Topology
+from etcsim.expressions import compile_expression, probe_expression
 from etcsim.triggers import ExpDecayThreshold, Threshold
 
 __all__ = [
@@ -27,6 +28,7 @@ __all__ = [
     "build_behaviours",
     "check_graphs",
     "common_metrics",
+    "probe_nonlinearity",
     "resolve_gains",
 ]
 
@@ -100,6 +102,18 @@ class ConsensusParams:
                     f"found {self.lipschitz}",
                 )
             ]
+        if self.gains.P is not None and (
+            len(self.gains.P) != n or any(len(row) != n for row in self.gains.P)
+        ):
+            rows = [len(row) for row in self.gains.P]
+            return [("gains.P", f"expected a {n} x {n} matrix (the size of A), found rows {rows}")]
+        if isinstance(self.f, ExpressionTerm) and len(self.f.components) == n:
+            names = _expression_names(n)
+            for k, text in enumerate(self.f.components):
+                try:
+                    compile_expression(text, names)
+                except ValueError as exc:
+                    return [(f"f.components.{k}", str(exc))]
         try:
             AgentModel.from_spec(self.A, self.B, self.f, self.lipschitz)
         except ValueError as exc:
@@ -111,6 +125,29 @@ class ConsensusParams:
         if self.initial_state is not None:
             return np.array(self.initial_state, dtype=float)
         return self.initial_random.draw(len(self.A))
+
+
+def _expression_names(n: int) -> list[str]:
+    """Variables of the expressions of f: x1 .. xn, then t."""
+    return [f"x{k + 1}" for k in range(n)] + ["t"]
+
+
+def probe_nonlinearity(params: ConsensusParams, horizon: float) -> list[tuple[str, str]]:
+    """An expression f is finite on the probe: every agent's initial state at t = 0,
+    horizon / 2 and horizon (the run would otherwise fail in its solver, or at once)."""
+    if not isinstance(params.f, ExpressionTerm):
+        return []
+    x0 = params.initial()
+    times = np.array([0.0, 0.5 * horizon, horizon])
+    n = x0.shape[1]
+    points = {f"x{k + 1}": np.tile(x0[:, k], times.size) for k in range(n)}
+    points["t"] = np.repeat(times, x0.shape[0])
+    for k, text in enumerate(params.f.components):
+        try:
+            probe_expression(text, _expression_names(n), points)
+        except ValueError as exc:
+            return [(f"f.components.{k}", str(exc))]
+    return []
 
 
 class GainResult:
@@ -202,7 +239,9 @@ def build_behaviours(initial, model, gain, law, topology, topologies, **options)
     return out
 
 
-def common_metrics(scenario, topology, signals, reports, model: AgentModel, etc: bool) -> dict:
+def common_metrics(
+    scenario, topology, signals, estimates, reports, model: AgentModel, etc: bool
+) -> dict:
     """Metrics every consensus-type model reports (spec 02 §6, §4.7)."""
     t, x = signal_matrix(signals, "x", topology.n)
     xi = xi_norm(x, topology)
@@ -215,7 +254,7 @@ def common_metrics(scenario, topology, signals, reports, model: AgentModel, etc:
     out["error_excess_max"] = float(np.max(e - h))
     # spec 02 §4.7: the receiver-side mismatch ||xhat_j - xhat_ij||.
     out["max_receiver_error"] = max_estimate_gap(
-        signals, topology.n, signal_matrix(signals, "xhat", topology.n)[1]
+        estimates, t, signal_matrix(signals, "xhat", topology.n)[1]
     )
     ratios = [
         (t1 - t0) / iet_lower_bound(h1, ubar, model.kappa)
@@ -240,6 +279,9 @@ class _Consensus:
     def check(self, scenario) -> list[tuple[str, str]]:
         """Graph strongly connected with N agents; ETC floor c_l > 0; a feasible design."""
         p = scenario.params
+        errors = [(f"consensus.{k}", m) for k, m in probe_nonlinearity(p, scenario.horizon)]
+        if errors:
+            return errors
         n_agents = len(p.initial_state) if p.initial_state else len(p.initial_random.scales)
         errors = check_graphs(scenario, n_agents, "consensus initial states")
         if errors:
@@ -318,11 +360,11 @@ class _Consensus:
         """What ``etcsim info`` prints: the design report."""
         return self.design_report(scenario)
 
-    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
+    def metrics(self, scenario, topology, events, signals, records, reports, estimates) -> dict:
         """xi norms, bounds r1/r2, error confinement, receiver mismatch, §6.5 bound ratio."""
         p = scenario.params
         etc = p.law in ("etc_a", "etc_b")
-        out = common_metrics(scenario, topology, signals, reports, self.model(p), etc)
+        out = common_metrics(scenario, topology, signals, estimates, reports, self.model(p), etc)
         report = self.design_report(scenario)
         out.update({k: report[k] for k in ("r1", "r2", "c", "a_L", "lmi_max_eig")})
         return out

@@ -103,7 +103,7 @@ class _Rendezvous:
             record_estimates=scenario.output.estimates,
         )
 
-    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
+    def metrics(self, scenario, topology, events, signals, records, reports, estimates) -> dict:
         """disagreement_final (V of spec 02 §7), xi norms, confinement, §6.5 bound ratio."""
         p = scenario.params
         t, x = signal_matrix(signals, "x", topology.n)
@@ -114,7 +114,13 @@ class _Rendezvous:
         }
         out.update(
             common_metrics(
-                scenario, topology, signals, reports, p.model(), p.communication == "etc"
+                scenario,
+                topology,
+                signals,
+                estimates,
+                reports,
+                p.model(),
+                p.communication == "etc",
             )
         )
         return out

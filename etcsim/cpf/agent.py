@@ -87,7 +87,7 @@ class EtcSettings:
     compensation : bool
         Delay-compensated resets (3.36).
     record_estimates : bool
-        Report the estimates as ``est<j>`` signals.
+        Report the estimates gammahat_ij (`sample_estimates`).
     """
 
     comm: object
@@ -170,9 +170,13 @@ class _Etc:
         out = {"gamma_hat": z[self._hat], "gamma_err": np.abs(z[self._gamma] - z[self._hat])}
         if self.comm.mode == "etc":
             out["eta"] = np.broadcast_to(self.threshold(t), np.shape(t))
-        for j in self.neighbours if self.record_estimates else ():
-            out[f"est{j + 1}"] = z[self._slot[j]]
         return out
+
+    def sample_estimates(self, t, z) -> dict[int, np.ndarray]:
+        """gammahat_ij (3.31) of every neighbour j on the output grid, shape (k,) each."""
+        if not self.record_estimates:
+            return {}
+        return {j: z[self._slot[j]] for j in self.neighbours}
 
     def _comm_tick(self, after: float) -> float:
         return self._comm_grid.next(after) if self._comm_grid is not None else math.inf

@@ -30,9 +30,10 @@ from etcsim.cpf.coordination import (
     tau_min,
 )
 from etcsim.cpf.mpc import MpcSpec, PathFollowerMpc
-from etcsim.cpf.paths import PathsSpec, build_paths, path_count
+from etcsim.cpf.paths import PathsSpec, build_paths, path_count, probe_paths
 from etcsim.cpf.vehicle import VehicleCore
 from etcsim.engine.topology import Topology
+from etcsim.expressions import probe_expression
 from etcsim.triggers import ExpDecayThreshold, Threshold
 
 __all__ = ["COORDINATION", "CPF", "CpfParams"]
@@ -191,8 +192,15 @@ class _Cpf:
             ]
         if len(p.lyapunov.k1) != n:
             return [("cpf.lyapunov.k1", f"expected {n} values, found {len(p.lyapunov.k1)}")]
+        gammas = np.linspace(*_span(scenario), 2001)
+        for key, message in probe_paths(p.paths, gammas):
+            return [(f"cpf.paths.{key}".rstrip("."), message)]
         if p.v_d_expression is not None:
+            lo, hi = _span(scenario)
             try:
+                # The grid on which DesiredSpeed tabulates z(gamma).
+                grid = np.linspace(min(lo, 0.0), max(hi, 0.0), 4001)
+                probe_expression(p.v_d_expression, ["gamma"], {"gamma": grid})
                 speed = desired_speed(scenario)
             except ValueError as exc:
                 return [("cpf.v_d_expression", str(exc))]
@@ -293,7 +301,7 @@ class _Cpf:
             for i, core in enumerate(cores)
         ]
 
-    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
+    def metrics(self, scenario, topology, events, signals, records, reports, estimates) -> dict:
         """Coordination, estimation, input and MPC metrics (spec 03 §8.2 outputs)."""
         p = scenario.params
         speed = desired_speed(scenario)
@@ -311,7 +319,7 @@ class _Cpf:
         }
         if p.comm.mode != "continuous":
             # |gamma_j - gammahat_ij| against the sender's true parameter.
-            out["max_receiver_error"] = max_estimate_gap(signals, topology.n, gamma[..., None])
+            out["max_receiver_error"] = max_estimate_gap(estimates, t, gamma[..., None])
         if p.comm.mode == "etc":
             err = signals.column("gamma_err").to_numpy()
             eta = signals.column("eta").to_numpy()

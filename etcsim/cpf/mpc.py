@@ -20,6 +20,7 @@ import numpy as np
 from etcsim.config import config, param
 from etcsim.cpf.model import error_dynamics, lyapunov, lyapunov_rate, lyapunov_rate_under_law
 from etcsim.cpf.paths import Path
+from etcsim.interrupts import call_interruptibly
 
 __all__ = ["MpcSolution", "MpcSpec", "PathFollowerMpc"]
 
@@ -190,7 +191,10 @@ class PathFollowerMpc:
         else:
             args = dict(self._warm)
         start = time.perf_counter()
-        sol = self._solver(p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg, **args)
+        # IPOPT would swallow a Ctrl-C as a failed solve: raise it instead (etcsim.interrupts).
+        sol = call_interruptibly(
+            self._solver, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg, **args
+        )
         ms = 1e3 * (time.perf_counter() - start)
         ok = bool(self._solver.stats()["success"])
         w = np.asarray(sol["x"]).ravel()

@@ -14,9 +14,17 @@ import casadi as ca
 import numpy as np
 
 from etcsim.config import Tag, config, param
-from etcsim.expressions import compile_expression
+from etcsim.expressions import compile_expression, probe_expression
 
-__all__ = ["CirclePaths", "LinePaths", "ParametricPaths", "Path", "PathsSpec", "build_paths"]
+__all__ = [
+    "CirclePaths",
+    "LinePaths",
+    "ParametricPaths",
+    "Path",
+    "PathsSpec",
+    "build_paths",
+    "probe_paths",
+]
 
 
 @config
@@ -116,3 +124,32 @@ def path_count(spec) -> int:
     if isinstance(spec, CirclePaths):
         return len(spec.a)
     return len(spec.x)
+
+
+def probe_paths(spec, gammas: np.ndarray) -> list[tuple[str, str]]:
+    """Every path is regular on `gammas`: finite p_d, ||p_d'|| > 0 and a finite curvature.
+
+    Keys are relative to ``cpf.paths``: an expression of a parametric path that is not finite
+    is named (``x.0``); a path with a degenerate geometry is named by its vehicle.
+    """
+    if isinstance(spec, ParametricPaths):
+        for key, texts in (("x", spec.x), ("y", spec.y)):
+            for k, text in enumerate(texts):
+                try:
+                    probe_expression(text, ["gamma"], {"gamma": gammas})
+                except ValueError as exc:
+                    return [(f"{key}.{k}", str(exc))]
+    for i, path in enumerate(build_paths(spec)):
+        with np.errstate(all="ignore"):
+            _, _, g, kappa, _ = geometry = path.sample(gammas)
+        bad = ~(np.isfinite(geometry).all(axis=0) & (g > 0))
+        if bad.any():
+            k = int(np.argmax(bad))
+            return [
+                (
+                    "",
+                    f"expected a regular path of vehicle {i + 1} (finite, ||p_d'|| > 0), found "
+                    f"||p_d'|| = {g[k]:.3g}, curvature {kappa[k]:.3g} at gamma={gammas[k]:.6g}",
+                )
+            ]
+    return []

@@ -33,7 +33,7 @@ import simpy
 from etcsim.engine.behaviour import Behaviour, Reset, TickGrid
 from etcsim.engine.channel import Delivery
 from etcsim.engine.integrate import LtiPropagator, Segment, propagate_ode
-from etcsim.errors import SchedulingError, ZenoError
+from etcsim.errors import SchedulingError, SolverError, ZenoError
 
 __all__ = ["HybridAgent", "Priority", "Wake"]
 
@@ -101,6 +101,7 @@ class HybridAgent:
         self._late: TickGrid | None = getattr(behaviour, "late_ticks", None)
         self._next_late = self._late.first(t0) if self._late is not None else math.inf
         self._observe = getattr(behaviour, "observe", None)
+        self._sample_estimates = getattr(behaviour, "sample_estimates", None)
         self._lti_key = None
         self._lti: LtiPropagator | None = None
 
@@ -199,17 +200,20 @@ class HybridAgent:
             seg = self._lti.propagate(t, z, t_stop, exact)
         else:
             s = sim.solver
-            seg = propagate_ode(
-                b.derivative,
-                t,
-                z,
-                t_stop,
-                exact,
-                rtol=s.rtol,
-                atol=s.atol,
-                method=s.method,
-                max_step=s.max_step or math.inf,
-            )
+            try:
+                seg = propagate_ode(
+                    b.derivative,
+                    t,
+                    z,
+                    t_stop,
+                    exact,
+                    rtol=s.rtol,
+                    atol=s.atol,
+                    method=s.method,
+                    max_step=s.max_step or math.inf,
+                )
+            except SolverError as exc:
+                raise exc.for_agent(self.index + 1) from None
         counters = sim.trace.counters
         counters["segments"] += 1
         counters["nfev"] += seg.nfev
@@ -345,5 +349,8 @@ class HybridAgent:
         self._emit(np.array([t]), z[:, None])
 
     def _emit(self, times: np.ndarray, states: np.ndarray) -> None:
+        trace = self.sim.trace
         for agent, columns in self.behaviour.sample(times, states).items():
-            self.sim.trace.sample(agent, times, columns)
+            trace.sample(agent, times, columns)
+        if self._sample_estimates is not None:
+            trace.estimate(self.index, times, self._sample_estimates(times, states))

@@ -40,6 +40,13 @@ Rules a behaviour follows:
 12. ``sample`` of a segment runs before the hooks at its end: signals on the output grid are
     right-continuous, a grid instant that is also an event instant shows the values after
     the hooks. Values just before a reset go into the hook's ``Reset.record``.
+13. Optional: ``sample_estimates(t, Z)`` maps each neighbour (0-based) whose state the agent
+    estimates to that estimate on the output grid, shape ``(k,)`` or ``(k, d)`` for ``t`` of
+    shape ``(k,)``, with the timing of rule 12; every estimate of a run has one shape, and an
+    empty mapping records nothing. The estimates are the behaviour's ``agent``'s. The engine
+    keeps one row per (t, agent, neighbour) in the run's estimates table: estimates exist per
+    link, so one signal column per possible neighbour (NaN in the rows of agents that do not
+    hear it) would grow with the square of the number of agents.
 """
 
 from __future__ import annotations

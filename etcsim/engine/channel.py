@@ -245,6 +245,25 @@ class ChannelSpec:
         "or apply every message in arrival order",
     )
 
+    def check(self) -> list[tuple[str, str]]:
+        """Each override is of a link between two agents, and of each link at most once.
+
+        Whether the agents exist and the link is an edge of a graph of the scenario is checked
+        by the loader, which knows the graphs.
+        """
+        first: dict[tuple[int, int], int] = {}
+        for k, ln in enumerate(self.links):
+            link = f"{ln.src} -> {ln.dst}"
+            if ln.src == ln.dst:
+                return [
+                    (f"links.{k}.dst", f"expected another agent than src, found a self-link {link}")
+                ]
+            if (ln.src, ln.dst) in first:
+                again = f"{link} again (first at links.{first[(ln.src, ln.dst)]})"
+                return [(f"links.{k}", f"expected one override per link, found {again}")]
+            first[(ln.src, ln.dst)] = k
+        return []
+
 
 class _Link:
     __slots__ = ("delay", "loss", "rng", "state")

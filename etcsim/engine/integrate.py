@@ -36,6 +36,7 @@ from scipy.linalg import expm
 
 from etcsim.engine.behaviour import LtiDynamics, Trigger
 from etcsim.engine.crossing import CrossingScan, Violation, suspect_windows, violations
+from etcsim.errors import SolverError
 
 __all__ = ["LtiPropagator", "Segment", "propagate_ode"]
 
@@ -180,16 +181,67 @@ def propagate_ode(
     """
     if t_end <= t0:
         return _constant(t0, z0)
-    solver = _SOLVERS[method](fun, t0, z0, t_end, rtol=rtol, atol=atol, max_step=max_step)
+    # A non-finite right-hand side is reported as a SolverError below, not as floating-point
+    # warnings on stderr (one line per error, style C8).
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        return _propagate_ode(fun, t0, z0, t_end, triggers, rtol, atol, method, max_step)
+
+
+class _FiniteCheck:
+    """The right-hand side, noting the first instant where it is not finite.
+
+    Radau, BDF and LSODA do not stop on a NaN or infinite derivative (LSODA steps on for ever,
+    Radau and BDF fail in a factorisation), so their right-hand side goes through this.
+    """
+
+    __slots__ = ("fun", "t_bad")
+
+    def __init__(self, fun: Callable[[float, np.ndarray], np.ndarray]) -> None:
+        self.fun, self.t_bad = fun, None
+
+    def __call__(self, t: float, z: np.ndarray) -> np.ndarray:
+        dz = self.fun(t, z)
+        if self.t_bad is None and not np.isfinite(dz).all():
+            self.t_bad = float(t)
+        return dz
+
+
+# NOTE: explicit Runge-Kutta methods keep f at the current point (solver.f): a non-finite one
+# at the start makes their initial step NaN, and their step loop never ends; later they shrink
+# the step on a non-finite stage and fail by themselves. So they need one check at the start
+# and none per evaluation.
+_EXPLICIT = ("RK45", "RK23", "DOP853")
+_NON_FINITE = "non-finite right-hand side"
+
+
+def _propagate_ode(fun, t0, z0, t_end, triggers, rtol, atol, method, max_step) -> Segment:
+    check = None if method in _EXPLICIT else _FiniteCheck(fun)
+    try:
+        solver = _SOLVERS[method](
+            check or fun, t0, z0, t_end, rtol=rtol, atol=atol, max_step=max_step
+        )
+    except ValueError:
+        if check is None or check.t_bad is None:
+            raise
+        raise SolverError(check.t_bad, method, _NON_FINITE) from None
+    if check is None and not np.isfinite(solver.f).all():
+        raise SolverError(t0, method, _NON_FINITE)
     times, interpolants = [t0], []
     seg = Segment(t0, t_end, None, None, triggers)
     if triggers:
         samples = np.empty((len(triggers), _CHECKS.size))
         samples[:, -1] = _trigger_values(triggers, np.array([t0]), z0[:, None])[:, 0]
     while solver.status == "running":
-        solver.step()
+        try:
+            message = solver.step()
+        except ValueError:
+            if check is None or check.t_bad is None:
+                raise
+            message = None
+        if check is not None and check.t_bad is not None:
+            raise SolverError(check.t_bad, method, _NON_FINITE)
         if solver.status == "failed":
-            raise RuntimeError(f"{method} failed on [{t0}, {t_end}] at t={solver.t}")
+            raise SolverError(solver.t, method, _failure(fun, solver, message))
         dense = solver.dense_output()
         interpolants.append(dense)
         if not triggers:
@@ -218,6 +270,15 @@ def propagate_ode(
     seg.evaluate = integrate.OdeSolution(times, interpolants)
     seg.nfev += solver.nfev
     return seg
+
+
+def _failure(fun, solver, message: str | None) -> str:
+    """Why `solver` failed: a non-finite derivative where it stopped, or its own message with
+    the size of the state (a state escaping to infinity shrinks the step to nothing)."""
+    if not np.isfinite(fun(solver.t, solver.y)).all():
+        return _NON_FINITE
+    reason = (message or "step failed").rstrip(".").lower()
+    return f"{reason} (largest |z| = {np.abs(solver.y).max():.3g})"
 
 
 class LtiPropagator:

@@ -6,7 +6,12 @@ from typing import Literal
 
 from etcsim.config import config, param
 
-__all__ = ["MonitoringSpec", "SolverSpec"]
+__all__ = ["MAX_SCAN_WINDOWS", "MonitoringSpec", "SolverSpec"]
+
+MAX_SCAN_WINDOWS = 1e6
+"""Most windows of one segment's trigger scan on an exact LTI segment (the loader refuses a
+``solver.lti_scan_step`` that needs more): each window costs a column of (n + 1) complex
+numbers, so 1e6 windows of a 10-state agent take about 180 MB."""
 
 
 @config
@@ -24,7 +29,8 @@ class SolverSpec:
     lookahead: float = param(1.0, doc="longest segment before the agent re-plans, in s", gt=0.0)
     lti_scan_step: float = param(
         0.01,
-        doc="longest window of the trigger scan on exact LTI segments (four at least), in s",
+        doc="longest window of the trigger scan on exact LTI segments (four at least, 1e6 at "
+        "most per segment), in s",
         gt=0.0,
     )
     trigger_tol: float = param(

@@ -35,7 +35,9 @@ class GraphSpec:
     edges: tuple[tuple[float, ...], ...] | None = param(
         None, doc="edge list [[src, dst], ...] or [[src, dst, weight], ...], 1-based ids"
     )
-    nodes: int | None = param(None, doc="number of agents for an edge list (default: largest id)")
+    nodes: int | None = param(
+        None, doc="number of agents for an edge list (default: largest id)", ge=1
+    )
     generator: str | None = param(None, doc="networkx generator name, e.g. cycle_graph")
     params: dict | None = param(None, doc="keyword arguments of the networkx generator")
     directed: bool = param(False, doc="edges and generated graphs are directed")
@@ -48,6 +50,8 @@ class GraphSpec:
         errors = []
         if self.adjacency is not None:
             n = len(self.adjacency)
+            if n == 0:
+                return [("adjacency", "expected at least one row, found none")]
             for i, row in enumerate(self.adjacency):
                 if len(row) != n:
                     errors.append((f"adjacency.{i}", f"expected {n} entries, found {len(row)}"))
@@ -56,6 +60,8 @@ class GraphSpec:
                 elif row[i] != 0:
                     errors.append((f"adjacency.{i}.{i}", "expected 0 (no self-loops)"))
         if self.edges is not None:
+            if not self.edges and self.nodes is None:
+                return [("edges", "expected at least one edge (or nodes: N), found none")]
             n = self.nodes or max((int(e[k]) for e in self.edges for k in (0, 1)), default=0)
             for k, e in enumerate(self.edges):
                 if len(e) not in (2, 3):
@@ -67,12 +73,56 @@ class GraphSpec:
                 elif len(e) == 3 and e[2] <= 0:
                     errors.append((f"edges.{k}.2", f"expected a positive weight, found {e[2]}"))
         if self.generator is not None:
-            fn = getattr(nx, self.generator, None)
-            if not callable(fn):
-                errors.append(
-                    ("generator", f"expected a networkx generator, found {self.generator!r}")
-                )
+            errors += _generator_check(self.generator, self.params or {}, self.directed)
         return errors
+
+
+# Keyword arguments that Topology.from_networkx supplies itself, where the generator has them.
+_SUPPLIED = ("seed", "create_using", "directed")
+# networkx's dispatch machinery adds these to every generator; they choose a backend.
+_DISPATCH = ("backend", "backend_kwargs")
+
+
+def _is_generator(fn: object) -> bool:
+    """A function of ``networkx.generators``: one that builds a graph from parameters."""
+    module = getattr(fn, "__module__", None) or ""
+    return callable(fn) and not inspect.isclass(fn) and module.startswith("networkx.generators.")
+
+
+def _generator_check(name: str, params: dict, directed: bool) -> list[tuple[str, str]]:
+    """The generator exists, `params` are its keyword arguments, and it builds a graph.
+
+    The trial build uses a fixed seed: a random generator's feasibility (``n * d`` even for
+    ``random_regular_graph``) does not depend on it.
+    """
+    fn = getattr(nx, name, None)
+    if not _is_generator(fn):
+        what = "a networkx graph generator (from networkx.generators)"
+        return [("generator", f"expected {what}, found {name!r}")]
+    accepted = {
+        p.name: p
+        for p in inspect.signature(fn).parameters.values()
+        if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name not in _DISPATCH
+    }
+    for key in params:
+        if key not in accepted:
+            allowed = ", ".join(accepted)
+            return [(f"params.{key}", f"unknown parameter of {name}; expected one of: {allowed}")]
+    for key, p in accepted.items():
+        if p.default is p.empty and key not in params and key not in _SUPPLIED:
+            return [(f"params.{key}", f"missing; {name} needs it")]
+    try:
+        topology = Topology.from_networkx(
+            name, params, directed=directed, seed=np.random.SeedSequence(0)
+        )
+    # A third-party function called with user values: what it raises for a bad value is bad
+    # input, reported in one line.
+    except (nx.NetworkXException, TypeError, ValueError, ArithmeticError, LookupError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        return [("params", f"expected parameters that {name} accepts, found: {reason}")]
+    if topology.n == 0:
+        return [("params", f"expected a graph with at least one node, found none from {name}")]
+    return []
 
 
 @config
@@ -134,7 +184,10 @@ class Topology:
             kwargs["create_using"] = nx.DiGraph
         elif "directed" in accepts and "directed" not in kwargs:
             kwargs["directed"] = directed
-        graph = nx.convert_node_labels_to_integers(fn(**kwargs), ordering="sorted")
+        built = fn(**kwargs)
+        if not isinstance(built, nx.Graph):
+            raise TypeError(f"{name} returns {type(built).__name__}, not a graph")
+        graph = nx.convert_node_labels_to_integers(built, ordering="sorted")
         if not directed:
             graph = graph.to_undirected()
         adj = nx.to_numpy_array(graph, nodelist=sorted(graph.nodes), weight="weight").T

@@ -195,6 +195,22 @@ class _Ranging:
             ]
         if scenario.topology_events:
             return [("topology_events", "expected none: a ranging agent talks to no one")]
+        probe = np.linspace(0.0, scenario.horizon, 1001)
+        for key in ("tracker", "target", "displacement"):
+            trajectory = getattr(p, key)
+            if trajectory is None:
+                continue
+            with np.errstate(all="ignore"):
+                values = np.hstack([trajectory.position(probe), trajectory.velocity(probe)])
+            bad = ~np.isfinite(values).all(axis=1)
+            if bad.any():
+                t = probe[np.argmax(bad)]
+                return [
+                    (
+                        f"ranging.{key}",
+                        f"expected a finite path and velocity, found none at t={t:g}",
+                    )
+                ]
         n = Topology.from_spec(scenario.graph).n
         if n != 1:
             return [("graph", f"expected 1 agent (one tracker carries both filters), found {n}")]

@@ -10,13 +10,80 @@ from typing import Any
 
 import yaml
 
+from etcsim.engine.settings import MAX_SCAN_WINDOWS
+from etcsim.engine.simulation import SeedTree
+from etcsim.engine.topology import Topology
 from etcsim.errors import ScenarioError
 from etcsim.scenario.schema import Scenario
 from etcsim.scenario.typed import build, to_data
 
-__all__ = ["apply_overrides", "dump_scenario", "load_raw", "load_scenario", "parse_scenario"]
+__all__ = [
+    "apply_overrides",
+    "dump_scenario",
+    "load_raw",
+    "load_scenario",
+    "load_yaml",
+    "parse_scenario",
+]
 
 OVERRIDE_FILE = "<command line>"
+
+
+def _unique_keys(node: yaml.Node, file: str, path: str, seen: set[int]) -> None:
+    """Refuse a key given twice in one mapping below `node` (PyYAML keeps the last one)."""
+    if id(node) in seen:  # an alias of a node already checked
+        return
+    seen.add(id(node))
+    if isinstance(node, yaml.MappingNode):
+        lines: dict[tuple[str, str], int] = {}
+        for key_node, value_node in node.value:
+            sub = path
+            if isinstance(key_node, yaml.ScalarNode) and key_node.tag != "tag:yaml.org,2002:merge":
+                sub = f"{path}.{key_node.value}" if path else key_node.value
+                line = key_node.start_mark.line + 1
+                key = (key_node.tag, key_node.value)
+                if key in lines:
+                    raise ScenarioError(
+                        file,
+                        sub,
+                        f"expected each key once in a mapping, found it again at line {line} "
+                        f"(first at line {lines[key]})",
+                    )
+                lines[key] = line
+            _unique_keys(value_node, file, sub, seen)
+    elif isinstance(node, yaml.SequenceNode):
+        for k, item in enumerate(node.value):
+            _unique_keys(item, file, f"{path}.{k}" if path else str(k), seen)
+
+
+def load_yaml(text: str, file: str, path: str = "") -> Any:
+    """Parse YAML like ``yaml.safe_load``, but a key given twice in one mapping is an error.
+
+    Parameters
+    ----------
+    text : str
+        The YAML document.
+    file : str
+        File name used in error messages.
+    path : str
+        Dotted key path of the document inside the scenario (an override's key).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the duplicated key's path and both lines.
+    yaml.YAMLError
+        On a syntax error.
+    """
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _unique_keys(node, file, path, set())
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 def _read_yaml(path: Path) -> dict:
@@ -25,7 +92,7 @@ def _read_yaml(path: Path) -> dict:
     if not path.is_file():
         raise ScenarioError(str(path), "", "file not found")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = load_yaml(path.read_text(), str(path))
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
@@ -94,7 +161,7 @@ def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
         if not sep or not key:
             raise ScenarioError(OVERRIDE_FILE, item, "expected KEY.PATH=VALUE")
         try:
-            value = yaml.safe_load(text)
+            value = load_yaml(text, OVERRIDE_FILE, key)
         except yaml.YAMLError:
             raise ScenarioError(
                 OVERRIDE_FILE, key, f"expected a YAML value, found {text!r}"
@@ -140,7 +207,14 @@ def parse_scenario(data: dict, file: str) -> Scenario:
     params = build(mechanism.Params, section, file, key)
     scenario = dataclasses.replace(scenario, params=params)
     scenario = _model_sampling_period(scenario, mechanism, data.get("monitoring"))
-    found = [*_positions_check(scenario, mechanism), *_tick_check(scenario, mechanism)]
+    graphs = _topologies(scenario)
+    found = [
+        *_horizon_check(scenario),
+        *_size_check(scenario, graphs[0][1].n),
+        *_links_check(scenario, graphs),
+        *_positions_check(scenario, mechanism),
+        *_tick_check(scenario, mechanism),
+    ]
     for key, message in [*found, *mechanism.check(scenario)]:
         raise ScenarioError(file, key, message)
     return scenario
@@ -172,6 +246,97 @@ def _tick_check(scenario: Scenario, mechanism) -> list[tuple[str, str]]:
         for key, period in periods.items()
         if scenario.horizon / period > limit
     ]
+
+
+def _horizon_check(scenario: Scenario) -> list[tuple[str, str]]:
+    """A horizon in which something can happen: one output step at least, and more than the
+    engine's time tolerance (below it every instant is "now")."""
+    horizon, dt, tol = scenario.horizon, scenario.output.dt, scenario.solver.time_tol
+    if horizon < dt:
+        return [
+            (
+                "horizon",
+                f"expected at least one output step (output.dt = {dt:g} s), found {horizon:g}",
+            )
+        ]
+    if horizon <= tol:
+        return [("horizon", f"expected more than solver.time_tol = {tol:g} s, found {horizon:g}")]
+    return []
+
+
+def _topologies(scenario: Scenario) -> list[tuple[str, Topology]]:
+    """Every graph of the scenario with its key, drawn from the run's seeds (as the runner
+    does), so that a random generator gives the graph the run will have."""
+    seeds = SeedTree(scenario.seed)
+    specs = [("graph", scenario.graph)]
+    specs += [
+        (f"topology_events.{k}.graph", ev.graph) for k, ev in enumerate(scenario.topology_events)
+    ]
+    return [
+        (key, Topology.from_spec(spec, seeds.sequence(SeedTree.TOPOLOGY, k)))
+        for k, (key, spec) in enumerate(specs)
+    ]
+
+
+def _links_check(scenario: Scenario, graphs: list[tuple[str, Topology]]) -> list[tuple[str, str]]:
+    """Each ``channel.links`` override names existing agents and a link of some graph of the
+    scenario (initial or scheduled); self-links and repeats are refused by `ChannelSpec`."""
+    n = graphs[0][1].n
+    for k, ln in enumerate(scenario.channel.links):
+        for end in ("src", "dst"):
+            agent = getattr(ln, end)
+            if agent > n:
+                return [
+                    (f"channel.links.{k}.{end}", f"expected an agent id in 1..{n}, found {agent}")
+                ]
+        if not any(_has_link(tp, ln.src - 1, ln.dst - 1) for _, tp in graphs):
+            where = "the graph" if len(graphs) == 1 else "the graph or a topology event"
+            return [
+                (
+                    f"channel.links.{k}",
+                    f"expected a link of {where}, found {ln.src} -> {ln.dst}, which is none",
+                )
+            ]
+    return []
+
+
+def _has_link(topology: Topology, src: int, dst: int) -> bool:
+    """Whether `dst` hears `src` (0-based ids) in `topology`."""
+    return max(src, dst) < topology.n and topology.adjacency[dst, src] > 0
+
+
+def _size_check(scenario: Scenario, n: int) -> list[tuple[str, str]]:
+    """Arrays the run would allocate, estimated before it starts: the output grid of the `n`
+    agents (``output.max_rows``), one segment's LTI scan grid, the ODE steps over the horizon."""
+    horizon, out, solver = scenario.horizon, scenario.output, scenario.solver
+    instants = horizon // out.dt + 1  # a float: horizon / dt may overflow to inf
+    if n * instants > out.max_rows:
+        return [
+            (
+                "output.dt",
+                f"expected at most output.max_rows = {out.max_rows:g} rows of signals, found "
+                f"{n * instants:.3g} ({n} agents x {instants:.3g} instants of horizon / output.dt)"
+                "; raise output.dt or output.max_rows, or shorten the horizon",
+            )
+        ]
+    windows = min(solver.lookahead, horizon) / solver.lti_scan_step
+    if windows > MAX_SCAN_WINDOWS:
+        return [
+            (
+                "solver.lti_scan_step",
+                f"expected at most {MAX_SCAN_WINDOWS:g} scan windows per segment "
+                f"(min(solver.lookahead, horizon) / solver.lti_scan_step), found {windows:.3g}",
+            )
+        ]
+    if solver.max_step is not None and horizon / solver.max_step > solver.max_ticks:
+        return [
+            (
+                "solver.max_step",
+                f"expected at most solver.max_ticks = {solver.max_ticks:g} solver steps over the "
+                f"horizon (horizon / solver.max_step), found {horizon / solver.max_step:.3g}",
+            )
+        ]
+    return []
 
 
 def _positions_check(scenario: Scenario, mechanism) -> list[tuple[str, str]]:

@@ -22,7 +22,15 @@ class OutputSpec:
 
     dt: float = param(0.01, doc="step of the output grid of signals.parquet, in s", gt=0.0)
     estimates: bool = param(
-        True, doc="record every agent's estimates of its neighbours (est<j> columns)"
+        True,
+        doc="record every agent's estimates of its neighbours in estimates.parquet, one row "
+        "per link and grid instant",
+    )
+    max_rows: float = param(
+        5e7,
+        doc="most rows of signals.parquet (agents x (horizon / dt + 1)); a larger run is "
+        "refused at validation",
+        gt=0.0,
     )
 
 

@@ -3,7 +3,8 @@
 `build` reads a class's type hints and `param` metadata and checks, recursively: unknown and
 missing keys, types (``float``, ``int``, ``bool``, ``str``, ``Literal``, tuples, ``dict``,
 optional values, nested configuration classes, tagged unions), numeric bounds, and each class's
-own ``check()`` for cross-field rules. Every problem raises `ScenarioError` naming the file and
+own ``check()`` for cross-field rules. A fixed-length tuple (``tuple[float, float]``) takes
+exactly that many entries. Every problem raises `ScenarioError` naming the file and
 the dotted key path.
 """
 
@@ -35,6 +36,13 @@ def _describe(value: Any) -> str:
     return f"{type(value).__name__} {value!r}"
 
 
+def _fixed_length(tp: Any) -> int | None:
+    """The length of a fixed-length tuple type (``tuple[float, float]``); None for
+    ``tuple[float, ...]``."""
+    args = get_args(tp)
+    return None if len(args) == 2 and args[1] is Ellipsis else len(args)
+
+
 def _type_name(tp: Any) -> str:
     origin = get_origin(tp)
     if origin is Annotated:
@@ -44,7 +52,10 @@ def _type_name(tp: Any) -> str:
     if origin in (Union, types.UnionType):
         return " or ".join(_type_name(a) for a in get_args(tp))
     if origin is tuple:
-        return f"a list of {_type_name(get_args(tp)[0])}"
+        args = get_args(tp)
+        if _fixed_length(tp) is not None and len(set(args)) == 1:
+            return f"a list of {len(args)} x {_type_name(args[0])}"
+        return f"a list of {_type_name(args[0])}"
     if dataclasses.is_dataclass(tp):
         return "a mapping"
     return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}.get(
@@ -85,8 +96,17 @@ class _Builder:
         if origin is tuple:
             if not isinstance(data, list):
                 self.fail(path, f"expected {_type_name(tp)}, found {_describe(data)}")
-            item = get_args(tp)[0]
-            return tuple(self.value(item, v, _join(path, k)) for k, v in enumerate(data))
+            length = _fixed_length(tp)
+            if length is None:
+                items = [get_args(tp)[0]] * len(data)
+            elif len(data) != length:
+                self.fail(path, f"expected {length} entries, found {len(data)}")
+            else:
+                items = get_args(tp)
+            return tuple(
+                self.value(item, v, _join(path, k))
+                for k, (item, v) in enumerate(zip(items, data, strict=True))
+            )
         if dataclasses.is_dataclass(tp):
             return self.config(tp, data, path)
         if tp is dict:

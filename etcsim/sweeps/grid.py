@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,13 +23,14 @@ from etcsim.errors import ScenarioError
 from etcsim.scenario.loader import apply_overrides, dump_scenario, parse_scenario
 
 __all__ = [
+    "MAX_POINTS",
     "SweepPoint",
-    "from_arguments",
+    "block_axes",
     "parse_seeds",
     "parse_values",
     "plan_points",
     "point_id",
-    "sweep_axes",
+    "split_arguments",
 ]
 
 _RANGE = re.compile(r"^\s*(logspace|linspace|range)\s*\((.*)\)\s*$")
@@ -49,23 +51,45 @@ def _split(text: str) -> list[str]:
     return [p.strip() for p in parts if p.strip()]
 
 
-def _range(name: str, args: str, where: tuple[str, str]) -> list:
+MAX_POINTS = 100_000
+"""Default of ``--max-points``: the most points a sweep plans (values of one axis included)."""
+
+
+def _range(name: str, args: str, where: tuple[str, str], limit: int) -> list:
     try:
         numbers = [float(a) for a in _split(args)]
     except ValueError:
         raise ScenarioError(*where, f"expected numbers in {name}(...), found {args!r}") from None
+    if not all(np.isfinite(numbers)):
+        raise ScenarioError(*where, f"expected finite numbers in {name}(...), found {args!r}")
     if name in ("logspace", "linspace"):
         if len(numbers) != 3 or numbers[2] < 1 or not numbers[2].is_integer():
             raise ScenarioError(*where, f"expected {name}(start, stop, count), found {args!r}")
-        fn = np.logspace if name == "logspace" else np.linspace
-        return [float(v) for v in fn(numbers[0], numbers[1], int(numbers[2]))]
-    if not 1 <= len(numbers) <= 3:
-        raise ScenarioError(*where, f"expected range(start, stop[, step]), found {args!r}")
-    values = np.arange(*numbers)
-    return [int(v) if float(v).is_integer() else float(v) for v in values]
+        count = int(numbers[2])
+    else:
+        if not 1 <= len(numbers) <= 3:
+            raise ScenarioError(*where, f"expected range(start, stop[, step]), found {args!r}")
+        start, stop, step = {
+            1: (0.0, numbers[0], 1.0),
+            2: (*numbers, 1.0),
+            3: tuple(numbers),
+        }[len(numbers)]
+        if step == 0:
+            raise ScenarioError(*where, f"expected a nonzero step in range(...), found {args!r}")
+        count = max(math.ceil((stop - start) / step), 0)
+        if count == 0:
+            raise ScenarioError(*where, f"expected a range with values, found range({args}) empty")
+    if count > limit:
+        raise ScenarioError(
+            *where, f"expected at most {limit} values (--max-points), found {name}({args}): {count}"
+        )
+    if name == "range":
+        return [int(v) if float(v).is_integer() else float(v) for v in np.arange(*numbers)]
+    fn = np.logspace if name == "logspace" else np.linspace
+    return [float(v) for v in fn(numbers[0], numbers[1], count)]
 
 
-def parse_values(spec, where: tuple[str, str]) -> list:
+def parse_values(spec, where: tuple[str, str], limit: int = MAX_POINTS) -> list:
     """Values of one swept key: a list, a range string, or comma-separated YAML items.
 
     Parameters
@@ -74,12 +98,14 @@ def parse_values(spec, where: tuple[str, str]) -> list:
         From YAML (a list or a string) or the command line (a string).
     where : (str, str)
         File and key for error messages.
+    limit : int
+        The most values a range may give (`MAX_POINTS`): refused before any is made.
     """
     if isinstance(spec, list):
         values = []
         for item in spec:
             values.extend(
-                parse_values(item, where)
+                parse_values(item, where, limit)
                 if isinstance(item, str) and _RANGE.match(item)
                 else [item]
             )
@@ -88,7 +114,7 @@ def parse_values(spec, where: tuple[str, str]) -> list:
         return [spec]
     match = _RANGE.match(spec)
     if match:
-        return _range(match.group(1), match.group(2), where)
+        return _range(match.group(1), match.group(2), where, limit)
     values = []
     for item in _split(spec):
         try:
@@ -159,24 +185,39 @@ def _format(value) -> str:
 
 
 def plan_points(
-    base: dict, file: str, grid: dict, zipped: dict, seeds: int | Sequence[int], root_seed: int
+    base: dict,
+    file: str,
+    grid: dict,
+    zipped: dict,
+    seeds: int | Sequence[int],
+    root_seed: int,
+    max_points: int = MAX_POINTS,
 ) -> list[SweepPoint]:
     """Every (grid x zip) combination times the seeds, each validated and resolved.
 
     `seeds` is a count of seeds spawned from ``SeedSequence(root_seed)``, or the seeds
     themselves, each used as the point's scenario seed. Every grid point gets the same seeds
     (common random numbers), so differences between points are not seed noise. `grid` and
-    `zipped` must not hold ``seed`` (see `sweep_axes`).
+    `zipped` must not hold ``seed`` (see `block_axes`, `split_arguments`).
 
     Raises
     ------
     ScenarioError
-        For a key or value that does not validate, naming the point's override.
+        For a key or value that does not validate, naming the point's override, or for more
+        than `max_points` points, counted before any is planned.
     """
     lengths = {len(v) for v in zipped.values()}
     if len(lengths) > 1:
         raise ScenarioError(
             file, "sweep.zip", f"expected lists of one length, found {sorted(lengths)}"
+        )
+    total = math.prod(len(v) for v in grid.values()) * max(lengths, default=1)
+    total *= seeds if isinstance(seeds, int) else len(seeds)
+    if total > max_points:
+        raise ScenarioError(
+            "<command line>",
+            "--max-points",
+            f"expected at most {max_points} sweep points, found {total} (grid x zip x seeds)",
         )
     if isinstance(seeds, int):
         children = np.random.SeedSequence(root_seed).spawn(seeds)
@@ -212,8 +253,8 @@ def _check_key(key: str, where: tuple[str, str]) -> None:
         )
 
 
-def from_arguments(items: Sequence[str], file: str, option: str) -> dict:
-    """``KEY=VALUES`` command-line items into {key: values}."""
+def split_arguments(items: Sequence[str], option: str) -> dict[str, str]:
+    """``--grid``/``--zip`` items ``KEY=VALUES`` into {key: values text}, parsed later."""
     out = {}
     for item in items:
         key, sep, text = item.partition("=")
@@ -221,34 +262,32 @@ def from_arguments(items: Sequence[str], file: str, option: str) -> dict:
             raise ScenarioError("<command line>", f"--{option} {item}", "expected KEY=V1,V2,...")
         key = key.strip()
         _check_key(key, ("<command line>", f"--{option} {key}"))
-        out[key] = parse_values(text, ("<command line>", key))
+        out[key] = text
     return out
 
 
-def sweep_axes(block, grid: Sequence[str], zipped: Sequence[str], file: str) -> dict:
-    """The swept keys and values, ``{"grid": {key: values}, "zip": {key: values}}``.
+def block_axes(block, file: str, limit: int = MAX_POINTS) -> dict:
+    """The swept keys and values of a ``sweep:`` block, ``{"grid": {...}, "zip": {...}}``.
 
     Parameters
     ----------
     block : SweepSpec or None
         The scenario's ``sweep:`` block.
-    grid, zipped : sequence of str
-        ``--grid`` and ``--zip`` items (``KEY=VALUES``); a key given there replaces the block's.
     file : str
         The scenario file, for error messages.
+    limit : int
+        The most values one range may give (`parse_values`).
 
     Raises
     ------
     ScenarioError
-        For a value that does not parse, or for ``seed`` as a key: seeds are ``--seeds``.
+        For a value that does not parse, or for ``seed`` as a key: seeds are ``sweep.seeds``.
     """
     axes = {}
-    for option, items in (("grid", grid), ("zip", zipped)):
-        given = getattr(block, option, None) or {}
+    for option in ("grid", "zip"):
         axes[option] = {}
-        for key, spec in given.items():
+        for key, spec in (getattr(block, option, None) or {}).items():
             where = (file, f"sweep.{option}.{key}")
             _check_key(key, where)
-            axes[option][key] = parse_values(spec, where)
-        axes[option].update(from_arguments(items, file, option))
+            axes[option][key] = parse_values(spec, where, limit)
     return axes

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import ctypes
 import json
 import multiprocessing
 import os
-import shutil
+import signal
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,23 +26,71 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
+from etcsim.errors import ScenarioError
 from etcsim.sweeps.grid import SweepPoint
 
 __all__ = ["SweepResult", "executor", "run_point", "run_sweep", "summary_table"]
 
 
 def run_point(resolved: str, folder: str) -> dict:
-    """Worker entry point: simulate one resolved scenario and write its run folder."""
+    """Worker entry point: simulate one resolved scenario and write its run folder.
+
+    The point is claimed first with an exclusive lock on ``<folder>.lock`` (`_claimed`), so two
+    processes never compute one point: one that finds the point finished once it holds the
+    lock (another process wrote it meanwhile) returns that summary.
+    """
     from etcsim.results import write_run
     from etcsim.runner import simulate
     from etcsim.scenario.loader import parse_scenario
 
-    scenario = parse_scenario(
-        yaml.safe_load(resolved), str(Path(folder) / "scenario.resolved.yaml")
-    )
-    result = simulate(scenario)
-    write_run(result, Path(folder))
-    return result.summary
+    with _claimed(Path(f"{folder}.lock")):
+        done = _finished(Path(folder))
+        if done is not None:
+            return done
+        scenario = parse_scenario(
+            yaml.safe_load(resolved), str(Path(folder) / "scenario.resolved.yaml")
+        )
+        result = simulate(scenario)
+        write_run(result, Path(folder))
+        return result.summary
+
+
+@contextlib.contextmanager
+def _claimed(lock: Path):
+    """Hold an exclusive `fcntl.flock` on `lock` (waiting for it); released on exit or death.
+
+    A lock dies with its holder, so a killed sweep never leaves a point claimed. Where
+    `fcntl` is missing (Windows) points are not claimed.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _worker_start(parent: int) -> None:
+    """Initializer of pool workers: they die with the sweep, and leave Ctrl-C to it.
+
+    SIGINT is ignored: the parent alone decides, cancelling the queued points at once. On
+    Linux the kernel sends SIGKILL to the worker when its parent dies (``PR_SET_PDEATHSIG``),
+    so a killed sweep leaves no worker running; a parent already gone ends the worker now.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -79,12 +129,33 @@ def executor(workers: int, dask: str | None):
             yield pool
 
 
+DASK_CONNECT_TIMEOUT = 10.0
+"""Seconds to reach a Dask scheduler before giving up with one line."""
+
+
 @contextlib.contextmanager
 def _executor(workers: int, dask: str | None):
     if dask is None:
         context = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        pool = cf.ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=context,
+            initializer=_worker_start,
+            initargs=(os.getpid(),),
+        )
+        try:
             yield pool
+        except BaseException:
+            # Interrupted or failed: drop the queue now, and stop the points still running
+            # rather than wait for them (a half-written point folder is cleaned on resume).
+            # NOTE: the pool's worker processes are only reachable through this attribute,
+            # which shutdown clears.
+            processes = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                process.terminate()
+            raise
+        pool.shutdown(wait=True)
         return
     from distributed import Client, LocalCluster
 
@@ -95,9 +166,21 @@ def _executor(workers: int, dask: str | None):
         )
         client = Client(cluster)
     else:
-        client = Client(dask)
+        try:
+            client = Client(dask, timeout=DASK_CONNECT_TIMEOUT)
+        except (OSError, TimeoutError) as exc:
+            raise ScenarioError(
+                "<command line>",
+                "--dask",
+                f"expected a reachable Dask scheduler, found none at {dask!r} within "
+                f"{DASK_CONNECT_TIMEOUT:g} s ({type(exc).__name__})",
+            ) from None
+    pool = client.get_executor()
     try:
-        yield client.get_executor()
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=False)  # cancels the futures not yet finished
+        raise
     finally:
         client.close()
         if cluster is not None:
@@ -170,14 +253,15 @@ def run_sweep(
     """
     from tqdm import tqdm
 
+    from etcsim.results import recover
     from etcsim.sweeps.figures import draw_sweep
 
     out = Path(out)
     folder = out / "points"
     folder.mkdir(parents=True, exist_ok=True)
-    for stale in folder.glob(".*.partial-*"):
-        shutil.rmtree(stale, ignore_errors=True)
-    todo = [p for p in points if not (folder / p.id / "summary.json").is_file()]
+    for p in points:
+        recover(folder / p.id)  # hidden folders of writers that were killed
+    todo = [p for p in points if _finished(folder / p.id) is None]
     skipped = len(points) - len(todo)
     bar = tqdm(
         total=len(points),
@@ -187,22 +271,53 @@ def run_sweep(
         desc="sweep",
         leave=False,
     )
-    with bar:
-        if todo and workers == 1 and dask is None:
-            # One worker: the points run here, in order. No process starts, and a script or a
-            # notebook that runs the sweep is not re-imported by spawned children.
-            for p in todo:
-                run_point(p.resolved, str(folder / p.id))
+    try:
+        with bar:
+            _run_points(todo, folder, workers, dask, bar)
+    except KeyboardInterrupt:
+        done = [p for p in points if _finished(folder / p.id) is not None]
+        if done:
+            _write_summary(out, done, meta)
+        raise KeyboardInterrupt(
+            f"{len(done)} of {len(points)} points finished, their summary in "
+            f"{out / 'summary.parquet'}; the same command resumes the sweep"
+        ) from None
+    table = _write_summary(out, points, meta)
+    draw_sweep(out)
+    return SweepResult(out, list(points), len(todo), skipped, table)
+
+
+def _finished(point: Path) -> dict | None:
+    """The summary of a finished point, or None: missing, or damaged (the point runs again)."""
+    try:
+        summary = json.loads((point / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(summary, dict) or not {"totals", "metrics"} <= summary.keys():
+        return None
+    return summary
+
+
+def _run_points(todo: Sequence[SweepPoint], folder: Path, workers: int, dask, bar) -> None:
+    """Run `todo` here (one worker, no Dask) or on an executor, advancing `bar` per point."""
+    if todo and workers == 1 and dask is None:
+        # One worker: the points run here, in order. No process starts, and a script or a
+        # notebook that runs the sweep is not re-imported by spawned children.
+        for p in todo:
+            run_point(p.resolved, str(folder / p.id))
+            bar.update(1)
+    elif todo:
+        with executor(workers, dask) as pool:
+            futures = [pool.submit(run_point, p.resolved, str(folder / p.id)) for p in todo]
+            for future in cf.as_completed(futures):
+                future.result()
                 bar.update(1)
-        elif todo:
-            with executor(workers, dask) as pool:
-                futures = [pool.submit(run_point, p.resolved, str(folder / p.id)) for p in todo]
-                for future in cf.as_completed(futures):
-                    future.result()
-                    bar.update(1)
-    summaries = [json.loads((folder / p.id / "summary.json").read_text()) for p in points]
+
+
+def _write_summary(out: Path, points: Sequence[SweepPoint], meta: dict) -> pa.Table:
+    """``summary.parquet`` of `points` (each finished) and ``sweep.json``, atomically."""
+    summaries = [_finished(out / "points" / p.id) for p in points]
     table = summary_table(points, summaries)
     _write_atomically(out / "summary.parquet", lambda tmp: pq.write_table(table, tmp))
     _write_atomically(out / "sweep.json", lambda tmp: tmp.write_text(json.dumps(meta, indent=2)))
-    draw_sweep(out)
-    return SweepResult(out, list(points), len(todo), skipped, table)
+    return table

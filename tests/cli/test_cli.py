@@ -23,6 +23,7 @@ def test_run_writes_the_run_folder(tmp_run):
     proc = _etcsim("run", str(SCENARIOS / "rendezvous.yaml"), "--out", str(tmp_run), "--plot")
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in tmp_run.iterdir()) == [
+        "estimates.parquet",
         "events.parquet",
         "figures",
         "records.parquet",
@@ -51,7 +52,7 @@ def test_run_writes_the_run_folder(tmp_run):
     assert (
         _etcsim("run", str(tmp_run / "scenario.resolved.yaml"), "--out", str(again)).returncode == 0
     )
-    for name in ("events.parquet", "signals.parquet", "summary.json"):
+    for name in ("events.parquet", "signals.parquet", "estimates.parquet", "summary.json"):
         assert (tmp_run / name).read_bytes() == (again / name).read_bytes(), name
 
 
@@ -120,7 +121,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, text, expected):
 
 
 def test_interrupted_write_keeps_the_previous_folder(tmp_run, monkeypatch):
-    """A failure mid-write leaves the old run folder whole and no partial folder behind."""
+    """Ctrl-C mid-write: exit 130, the old run folder whole and no partial folder behind."""
     args = ["run", str(SCENARIOS / "rendezvous.yaml"), "--out", str(tmp_run)]
     assert cli.main(args) == 0
     before = (tmp_run / "summary.json").read_bytes()
@@ -129,8 +130,7 @@ def test_interrupted_write_keeps_the_previous_folder(tmp_run, monkeypatch):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(results.pq, "write_table", broken)
-    with pytest.raises(KeyboardInterrupt):
-        cli.main([*args, "--set", "rendezvous.gain=2"])
+    assert cli.main([*args, "--set", "rendezvous.gain=2"]) == 130
     assert (tmp_run / "summary.json").read_bytes() == before
     assert [p.name for p in tmp_run.parent.iterdir()] == ["run"]
 

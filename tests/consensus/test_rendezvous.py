@@ -234,12 +234,12 @@ def test_scheduled_topology_change():
 
 
 def test_switches_for_large_networks():
-    """output.estimates=false drops the est<j> columns (and the receiver metric); ubar_step=0
-    turns the §6.5 diagnostic off; the events are unchanged."""
+    """output.estimates=false records no estimates (and no receiver metric); ubar_step=0
+    turns the §6.5 diagnostic off; the events and signals are unchanged."""
     full = simulate(scenario("rendezvous"))
     lean = simulate(scenario("rendezvous", "output.estimates=false", "rendezvous.ubar_step=0"))
-    assert full.events.equals(lean.events)
-    assert not any(c.startswith("est") for c in lean.signals.column_names)
+    assert full.events.equals(lean.events) and full.signals.equals(lean.signals)
+    assert full.estimates.num_rows > 0 and lean.estimates.num_rows == 0
     assert lean.summary["metrics"]["max_receiver_error"] is None
     assert lean.summary["metrics"]["iet_bound_ratio_min"] is None
     assert full.summary["metrics"]["iet_bound_ratio_min"] >= 0.99

@@ -260,28 +260,20 @@ def test_reset_semantics_with_delay(compensate):
         )
     )
     sig = run.signals.to_pydict()
-    t = np.array(sig["t"])
+    replica = dict(
+        zip(zip(np.round(sig["t"], 6), sig["agent"], strict=True), sig["xhat_1"], strict=True)
+    )
+    est = run.estimates.to_pydict()
+    t = np.array(est["t"])
     in_flight = np.zeros(t.size, dtype=bool)
     d = run.events.to_pydict()
     for kind, ts in zip(d["kind"], d["t"], strict=True):
         if kind == "broadcast":
             in_flight |= (t >= ts - 1e-9) & (t <= ts + 0.2 + 1e-9)
-    gaps = []
-    agent = np.array(sig["agent"])
-    for j in (1, 2, 3):
-        col = sig.get(f"est{j}_1")
-        if col is None:
-            continue
-        est = np.array(col, dtype=float)
-        replica = dict(
-            zip(
-                zip(np.round(t, 6)[agent == j], strict=True),
-                np.array(sig["xhat_1"])[agent == j],
-                strict=True,
-            )
-        )
-        for k in np.flatnonzero(np.isfinite(est) & ~in_flight):
-            gaps.append(abs(est[k] - replica[(round(t[k], 6),)]))
+    gaps = [
+        abs(est["estimate_1"][k] - replica[(round(t[k], 6), est["neighbour"][k])])
+        for k in np.flatnonzero(~in_flight)
+    ]
     settled = max(gaps)
     if compensate:
         assert settled < 1e-9

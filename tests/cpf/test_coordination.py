@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from etcsim.analysis.metrics import scalar_matrix
+from etcsim.analysis.metrics import max_estimate_gap, scalar_matrix
 from etcsim.cpf.coordination import min_inter_event_time, quiescent_spread_factor
 from etcsim.runner import simulate
 from tests.conftest import broadcasts, scenario
@@ -53,16 +53,8 @@ def test_receiver_error_with_delay(delayed):
 
 def test_no_delay_receivers_hold_the_replica(undelayed):
     """C3: without delay gammahat_ji(t) = gammahat_i(t) for every receiver j, at all t."""
-    n = undelayed.topology.n
-    _, replica = scalar_matrix(undelayed.signals, "gamma_hat", n)
-    worst = 0.0
-    for j in range(n):
-        name = f"est{j + 1}"
-        if name in undelayed.signals.column_names:
-            _, est = scalar_matrix(undelayed.signals, name, n)
-            gap = np.abs(est - replica[:, j : j + 1])
-            worst = max(worst, np.nanmax(gap))
-    assert worst <= 1e-9
+    t, replica = scalar_matrix(undelayed.signals, "gamma_hat", undelayed.topology.n)
+    assert max_estimate_gap(undelayed.estimates, t, replica[..., None]) <= 1e-9
 
 
 def test_quiescent_spread_bound(delayed, undelayed):

@@ -163,6 +163,8 @@ def test_plot_writes_the_chapter_figures(tmp_path):
     ("override", "key", "expected"),
     [
         ("ranging.target.components=['20*sin(', '0.3*t']", "ranging.target.components.0", ""),
+        ("ranging.target.components=['1/(t-t)', '0.3*t']", "ranging.target", "at t=0"),
+        ("ranging.tracker.components=['1/(t-50)', 't']", "ranging.tracker", "at t=50"),
         ("ranging.ekf.P0=[1, 1, -1, 1]", "ranging.ekf.P0", "positive definite"),
         ("ranging.kf_ltv.Q=[[1, 2], [0, 1]]", "ranging.kf_ltv.Q", "expected a diagonal of 7"),
         ("ranging.range_std=-0.1", "ranging.range_std", "expected a value >= 0"),

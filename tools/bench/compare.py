@@ -11,11 +11,13 @@ revision), and the median of the ratios of the runs taken in pairs.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import statistics
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -67,6 +69,24 @@ t = time.process_time(); simulate(sc); print(time.process_time() - t)
 }
 
 
+@contextlib.contextmanager
+def worktree(rev: str) -> Iterator[Path]:
+    """A temporary detached git worktree of `rev`, removed on exit."""
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(tmp) / "base"
+        subprocess.run(
+            ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), rev],
+            check=True,
+            capture_output=True,
+        )
+        try:
+            yield base
+        finally:
+            subprocess.run(
+                ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], check=True
+            )
+
+
 def _time(tree: Path, snippet: str) -> float:
     code = snippet.format(root=ROOT, bench=ROOT / "tools" / "bench")
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
@@ -93,31 +113,19 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5, help="runs per tree and workload")
     parser.add_argument("--workload", nargs="+", choices=WORKLOADS, default=list(WORKLOADS))
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        base = Path(tmp) / "base"
-        subprocess.run(
-            ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), args.rev],
-            check=True,
-            capture_output=True,
+    with worktree(args.rev) as base:
+        print(
+            f"{'workload':58s} {'this s':>8s} {args.rev[:10]:>10s} {'ratio':>6s} {'pairwise':>9s}"
         )
-        try:
-            print(
-                f"{'workload':58s} {'this s':>8s} {args.rev[:10]:>10s} {'ratio':>6s} "
-                f"{'pairwise':>9s}"
-            )
-            for name in args.workload:
-                label, snippet = WORKLOADS[name]
-                mine, theirs = [], []
-                for _ in range(args.repeat):
-                    mine.append(_time(ROOT, snippet))
-                    theirs.append(_time(base, snippet))
-                a, b = min(mine), min(theirs)
-                ratio = statistics.median(m / t for m, t in zip(mine, theirs, strict=True))
-                print(f"{label:58s} {a:8.3f} {b:10.3f} {a / b:6.3f} {ratio:9.3f}")
-        finally:
-            subprocess.run(
-                ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], check=True
-            )
+        for name in args.workload:
+            label, snippet = WORKLOADS[name]
+            mine, theirs = [], []
+            for _ in range(args.repeat):
+                mine.append(_time(ROOT, snippet))
+                theirs.append(_time(base, snippet))
+            a, b = min(mine), min(theirs)
+            ratio = statistics.median(m / t for m, t in zip(mine, theirs, strict=True))
+            print(f"{label:58s} {a:8.3f} {b:10.3f} {a / b:6.3f} {ratio:9.3f}")
 
 
 if __name__ == "__main__":
