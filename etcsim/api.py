@@ -29,6 +29,7 @@ from etcsim.runner import RunResult, simulate
 from etcsim.scenario.loader import apply_overrides, load_raw, load_scenario, parse_scenario
 from etcsim.scenario.schema import Scenario
 from etcsim.shipped import resolve_scenario
+from etcsim.threads import limit_threads
 
 __all__ = ["Run", "Sweep", "load", "run", "run_planned_sweep", "sweep"]
 
@@ -183,25 +184,26 @@ def run(
         from etcsim.results import recover
 
         recover(Path(out))
-    if progress:
-        from tqdm import tqdm
+    with limit_threads():  # etcsim.threads: one BLAS thread unless the user set one
+        if progress:
+            from tqdm import tqdm
 
-        bar_format = "{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]"
-        with tqdm(
-            total=scenario.horizon,
-            delay=2.0,
-            file=sys.stderr,
-            leave=False,
-            bar_format=bar_format,
-            disable=None,
-        ) as bar:
-            result = simulate(scenario, progress=lambda t: bar.update(t - bar.n))
-    else:
-        result = simulate(scenario)
-    if out is not None:
-        from etcsim.results import write_run
+            bar_format = "{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]"
+            with tqdm(
+                total=scenario.horizon,
+                delay=2.0,
+                file=sys.stderr,
+                leave=False,
+                bar_format=bar_format,
+                disable=None,
+            ) as bar:
+                result = simulate(scenario, progress=lambda t: bar.update(t - bar.n))
+        else:
+            result = simulate(scenario)
+        if out is not None:
+            from etcsim.results import write_run
 
-        write_run(result, Path(out), plot=plot)
+            write_run(result, Path(out), plot=plot)
     return Run(result)
 
 
@@ -362,5 +364,6 @@ def run_planned_sweep(
         "message_metric": getattr(mechanism, "message_metric", "broadcasts"),
     }
     out = Path(out) if out is not None else Path("runs") / f"{parsed.name}-sweep"
-    result = run_sweep(points, out, meta, workers=workers, dask=dask, progress=progress)
+    with limit_threads():
+        result = run_sweep(points, out, meta, workers=workers, dask=dask, progress=progress)
     return Sweep(parsed.name, out, result.table, result.ran, result.skipped)

@@ -16,6 +16,7 @@ from pathlib import Path
 from etcsim.errors import EtcsimError, ScenarioError
 from etcsim.shipped import resolve_scenario as _resolve
 from etcsim.shipped import shipped_scenarios
+from etcsim.threads import limit_threads
 
 __all__ = ["main", "shipped_scenarios"]
 
@@ -315,7 +316,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     command = commands[args.command]
     try:
-        return command(args)
+        with limit_threads():
+            return command(args)
     except ScenarioError as exc:
         print(exc, file=sys.stderr)
         return 2

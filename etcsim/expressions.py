@@ -15,23 +15,34 @@ refuses non-finite values, which is how the scenario checks catch ``1/(x3 - x3)`
 from __future__ import annotations
 
 import ast
+import functools
 import operator
 from collections.abc import Callable, Mapping, Sequence
 
-import casadi as ca
 import numpy as np
 
 __all__ = ["FUNCTION_NAMES", "compile_expression", "probe_expression"]
 
 FUNCTION_NAMES = ("sin", "cos", "tan", "tanh", "exp", "log", "sqrt", "abs", "arctan")
-_BACKENDS = {
-    "numpy": {name: getattr(np, name) for name in FUNCTION_NAMES},
-    "casadi": {
+_NUMPY_FUNCTIONS = {name: getattr(np, name) for name in FUNCTION_NAMES}
+
+
+@functools.cache
+def _functions(backend: str) -> dict[str, Callable]:
+    """The functions of `backend`; CasADi is imported only by its first symbolic expression."""
+    if backend == "numpy":
+        return _NUMPY_FUNCTIONS
+    if backend != "casadi":
+        raise KeyError(backend)
+    import casadi as ca
+
+    return {
         **{name: getattr(ca, name) for name in FUNCTION_NAMES if hasattr(ca, name)},
         "abs": ca.fabs,
         "arctan": ca.atan,
-    },
-}
+    }
+
+
 _BINARY = {
     ast.Add: operator.add,
     ast.Sub: operator.sub,
@@ -69,7 +80,7 @@ def compile_expression(
     except SyntaxError:
         raise ValueError(f"expected an arithmetic expression, found {text!r}") from None
     index = {name: k for k, name in enumerate(variables)}
-    functions = _BACKENDS[backend]
+    functions = _functions(backend)
     binary = _NUMPY_BINARY if backend == "numpy" else _BINARY
 
     def build(node):
@@ -110,7 +121,7 @@ def compile_expression(
                 )
             value, arg = build(node.args[0])
             if value is not None:
-                return _fold(node, text, _BACKENDS["numpy"][node.func.id], value)
+                return _fold(node, text, _NUMPY_FUNCTIONS[node.func.id], value)
             return None, lambda args: fn(arg(args))
         raise ValueError(f"unsupported construct {ast.dump(node)[:40]!r} in {text!r}")
 

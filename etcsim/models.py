@@ -36,14 +36,10 @@ The engine never imports a mechanism; only the runner looks them up here.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 from collections.abc import Iterator, Mapping
 from importlib import metadata
 from typing import Any
-
-from etcsim.consensus.mechanism import CONSENSUS
-from etcsim.consensus.rendezvous import RENDEZVOUS
-from etcsim.cpf.mechanism import COORDINATION, CPF
-from etcsim.observability.mechanism import RANGING
 
 __all__ = [
     "BUILTIN_MODELS",
@@ -56,13 +52,35 @@ __all__ = [
 
 ENTRY_POINT_GROUP = "etcsim.mechanisms"
 
-BUILTIN_MODELS = {
-    "rendezvous": RENDEZVOUS,
-    "consensus": CONSENSUS,
-    "cpf": CPF,
-    "coordination": COORDINATION,
-    "ranging": RANGING,
+# Where each built-in mechanism lives: imported on first use, so that a rendezvous run never
+# loads CasADi (the path-following models) and a command that runs no model loads none.
+_BUILTIN_PLACES = {
+    "rendezvous": ("etcsim.consensus.rendezvous", "RENDEZVOUS"),
+    "consensus": ("etcsim.consensus.mechanism", "CONSENSUS"),
+    "cpf": ("etcsim.cpf.mechanism", "CPF"),
+    "coordination": ("etcsim.cpf.mechanism", "COORDINATION"),
+    "ranging": ("etcsim.observability.mechanism", "RANGING"),
 }
+
+
+class _Builtins(Mapping):
+    """The built-in mechanisms by name, each module imported when its model is first asked for."""
+
+    def __getitem__(self, name: str) -> Any:
+        module, attribute = _BUILTIN_PLACES[name]
+        return getattr(importlib.import_module(module), attribute)
+
+    def __contains__(self, name: object) -> bool:
+        return name in _BUILTIN_PLACES
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_BUILTIN_PLACES)
+
+    def __len__(self) -> int:
+        return len(_BUILTIN_PLACES)
+
+
+BUILTIN_MODELS = _Builtins()
 """The models shipped with etcsim, which the README's scenario reference documents."""
 
 # The attributes every mechanism has (the module docstring); the others are optional.
@@ -162,8 +180,17 @@ class _Registry(Mapping):
         return self._entries
 
     def __getitem__(self, name: str) -> Any:
+        if name in BUILTIN_MODELS:  # no plug-in may take a built-in name: no need to look
+            return BUILTIN_MODELS[name]
         self.entries()
         return self._working[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in BUILTIN_MODELS or name in self._names()
+
+    def _names(self) -> dict[str, Any]:
+        self.entries()
+        return self._working
 
     def __iter__(self) -> Iterator[str]:
         self.entries()

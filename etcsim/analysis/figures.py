@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pyarrow as pa  # noqa: E402
-import pyarrow.compute as pc  # noqa: E402
+import numpy as np
+import pyarrow as pa
 
 __all__ = [
     "plot_components",
@@ -18,21 +14,43 @@ __all__ = [
     "plot_raster",
     "plot_series",
     "plot_trajectories",
+    "pyplot",
     "save_figure",
 ]
+
+
+@functools.cache
+def pyplot():
+    """``matplotlib.pyplot`` on the Agg backend, imported by the first figure drawn.
+
+    A run without figures never loads matplotlib (about half a second).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot
+
+    return matplotlib.pyplot
+
+
+def __getattr__(name: str):
+    # ``from etcsim.analysis.figures import plt`` in a figure module loads pyplot then.
+    if name == "plt":
+        return pyplot()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def save_figure(fig, path: Path) -> Path:
     """Lay out, write as PNG (without a software stamp, so bytes do not depend on it), close."""
     fig.tight_layout()
     fig.savefig(path, dpi=120, metadata={"Software": None})
-    plt.close(fig)
+    pyplot().close(fig)
     return path
 
 
 def plot_trajectories(x: np.ndarray, path: Path, title: str) -> Path:
     """Planar trajectories of every agent, x of shape (k, N, d >= 2); circles mark the start."""
-    fig, ax = plt.subplots(figsize=(5, 5))
+    fig, ax = pyplot().subplots(figsize=(5, 5))
     for i in range(x.shape[1]):
         (line,) = ax.plot(x[:, i, 0], x[:, i, 1], label=f"agent {i + 1}")
         ax.plot(x[0, i, 0], x[0, i, 1], "o", color=line.get_color())
@@ -44,7 +62,9 @@ def plot_trajectories(x: np.ndarray, path: Path, title: str) -> Path:
 
 def plot_raster(events: pa.Table, n_agents: int, horizon: float, path: Path) -> Path:
     """Broadcast instants, one row per agent (thesis Fig. 1.8b / 2.7a)."""
-    fig, ax = plt.subplots(figsize=(7, 0.5 * n_agents + 1.2))
+    fig, ax = pyplot().subplots(figsize=(7, 0.5 * n_agents + 1.2))
+    import pyarrow.compute as pc
+
     sent = events.filter(pc.equal(events.column("kind"), "broadcast"))
     t = sent.column("t").to_numpy()
     agent = sent.column("agent").to_numpy()
@@ -72,7 +92,7 @@ def plot_series(
     lines: dict[str, float] | None = None,
 ) -> Path:
     """Time series on one axis, optionally log-scaled, with labelled horizontal lines."""
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig, ax = pyplot().subplots(figsize=(7, 3.5))
     for label, y in series.items():
         ax.plot(t, y, label=label)
     for label, level in (lines or {}).items():
@@ -89,7 +109,7 @@ def plot_series(
 def plot_components(t: np.ndarray, x: np.ndarray, path: Path, title: str) -> Path:
     """One panel per state component, all agents overlaid (thesis Fig. 2.6); x (k, N, n)."""
     n = x.shape[2]
-    fig, axes = plt.subplots(n, 1, figsize=(7, 1.8 * n + 0.8), sharex=True, squeeze=False)
+    fig, axes = pyplot().subplots(n, 1, figsize=(7, 1.8 * n + 0.8), sharex=True, squeeze=False)
     for k, ax in enumerate(axes[:, 0]):
         for i in range(x.shape[1]):
             ax.plot(t, x[:, i, k], label=f"agent {i + 1}" if k == 0 else None)
@@ -135,7 +155,7 @@ def saw_tooth(
 def plot_errors(signals: pa.Table, records: pa.Table, n_agents: int, path: Path) -> Path:
     """Per agent, ||e_i(t)|| against the threshold h_i(t) (thesis Fig. 2.7b), through the
     error just before each broadcast (`saw_tooth`)."""
-    fig, axes = plt.subplots(
+    fig, axes = pyplot().subplots(
         n_agents, 1, figsize=(7, 1.2 * n_agents + 0.8), sharex=True, squeeze=False
     )
     t = signals.column("t").to_numpy()

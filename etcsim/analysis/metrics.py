@@ -45,10 +45,18 @@ def scalar_matrix(signals: pa.Table, name: str, n_agents: int) -> tuple[np.ndarr
     return t[::n_agents], signals.column(name).to_numpy().reshape(k, n_agents)
 
 
+_PAIRS = 256  # edges per pass of `disagreement`
+
+
 def disagreement(x: np.ndarray, topology: Topology) -> np.ndarray:
     """V(t) = sum over graph edges {i, j} of ||x_i - x_j|| (spec 02 §7); x shape (k, N, d)."""
-    pairs = topology.undirected_pairs()
-    return sum(np.linalg.norm(x[:, i] - x[:, j], axis=-1) for i, j in pairs)
+    pairs = np.array(topology.undirected_pairs(), dtype=int).reshape(-1, 2)
+    total = np.zeros(x.shape[0])
+    # Pairs go in blocks: one array operation per block, temporaries of at most `_PAIRS` pairs.
+    for start in range(0, len(pairs), _PAIRS):
+        i, j = pairs[start : start + _PAIRS].T
+        total += np.linalg.norm(x[:, i] - x[:, j], axis=-1).sum(axis=1)
+    return total
 
 
 def xi_norm(x: np.ndarray, topology: Topology) -> np.ndarray:
@@ -104,9 +112,16 @@ def max_estimate_gap(estimates: pa.Table, t: np.ndarray, reference: np.ndarray) 
 def broadcast_times(events: pa.Table, n_agents: int) -> list[np.ndarray]:
     """Sorted broadcast instants of each agent, index 0 for agent 1."""
     sent = events.filter(pc.equal(events.column("kind"), "broadcast"))
-    t = sent.column("t").to_numpy()
-    agent = sent.column("agent").to_numpy()
-    return [np.sort(t[agent == i]) for i in range(1, n_agents + 1)]
+    return _by_agent(sent.column("t").to_numpy(), sent.column("agent").to_numpy(), n_agents)
+
+
+def _by_agent(t: np.ndarray, agent: np.ndarray, n_agents: int) -> list[np.ndarray]:
+    """`t` split by 1-based `agent` (1..n_agents), each part sorted: one sort for all agents."""
+    keep = (agent >= 1) & (agent <= n_agents)
+    t, agent = t[keep], agent[keep]
+    order = np.lexsort((t, agent))
+    counts = np.bincount(agent, minlength=n_agents + 1)[1:]
+    return np.split(t[order], np.cumsum(counts)[:-1])
 
 
 def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:
@@ -123,23 +138,29 @@ def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:
     # A single kind adds no entries, so single-kind summaries keep their shape.
     kinds = kinds if len(kinds) > 1 else []
 
-    def broadcasts(mask: np.ndarray) -> dict:
-        counts = {"broadcasts": int(np.sum(sent & mask))}
-        for k in kinds:
-            counts[f"broadcasts_{k}"] = int(np.sum(sent & mask & (msg_kind == k)))
-        return counts
+    # NOTE: per-agent counts by one bincount per column, not one mask per agent (quadratic at
+    # N = 1000); index 0 of each count collects agents outside 1..N, as the masks ignored them.
+    valid = (agent >= 1) & (agent <= n_agents)
+    slot = np.where(valid, agent, 0)
 
-    totals = broadcasts(np.ones(len(kind), dtype=bool)) | {
+    def count(mask: np.ndarray) -> np.ndarray:
+        return np.bincount(slot[mask], minlength=n_agents + 1)
+
+    columns = {"broadcasts": sent} | {f"broadcasts_{k}": sent & (msg_kind == k) for k in kinds}
+    totals = {name: int(mask.sum()) for name, mask in columns.items()} | {
         name: int(np.sum(kind == k))
         for name, k in (("deliveries", "deliver"), ("drops", "drop"), ("stale", "stale"))
     }
+    per_agent = {name: count(mask) for name, mask in columns.items()}
+    deliveries, drops = count(kind == "deliver"), count(kind == "drop")
     agents = {}
     # Inter-event times: gaps between consecutive broadcasts; [t0, t_1] is not counted.
-    for i, times in enumerate(broadcast_times(events, n_agents), start=1):
-        iet = np.diff(times)
-        agents[str(i)] = broadcasts(agent == i) | {
-            "deliveries": int(np.sum((kind == "deliver") & (agent == i))),
-            "drops": int(np.sum((kind == "drop") & (agent == i))),
+    times = _by_agent(events.column("t").to_numpy()[sent], agent[sent], n_agents)
+    for i, t in enumerate(times, start=1):
+        iet = np.diff(t)
+        agents[str(i)] = {name: int(c[i]) for name, c in per_agent.items()} | {
+            "deliveries": int(deliveries[i]),
+            "drops": int(drops[i]),
             "iet_min": float(iet.min()) if iet.size else None,
             "iet_mean": float(iet.mean()) if iet.size else None,
         }

@@ -89,6 +89,8 @@ class ConsensusAgent:
         self.gain = np.asarray(gain, dtype=float)
         self.law = law
         self.threshold = threshold
+        # A constant threshold's value, which `_g` then reads instead of calling it.
+        self._h = threshold.value if getattr(threshold, "kind", None) == "constant" else None
         self.period = period
         self.delay_compensation = delay_compensation
         self.ubar_step = ubar_step
@@ -98,6 +100,7 @@ class ConsensusAgent:
         n, m = model.n, model.m
         self.n = n
         self._slot = {j: slice((2 + k) * n, (3 + k) * n) for k, j in enumerate(self.senders)}
+        self._copies = 2 + len(self.senders)
         self.zoh = monitoring.mode == "sampled" and monitoring.zoh_control
         self.Ts = monitoring.Ts
         # Tick families: periodic broadcasts first, then ZOH control updates.
@@ -144,7 +147,17 @@ class ConsensusAgent:
         return z[self._slot[sender]]
 
     def _g(self, t, z):
-        return state_error(self.state(z), self.replica(z), self.threshold(t))
+        h = self._h if self._h is not None else self.threshold(t)
+        if z.ndim == 1:
+            # NOTE: one instant (root finding, restarts) skips the array path of `state_error`,
+            # bitwise equal to it: up to two components in plain floats (one rounding per term
+            # in any order), more by the same einsum sum.
+            n = self.n
+            d = z[:n] - z[n : 2 * n]
+            if n <= 2:
+                return math.sqrt(sum(v * v for v in d.tolist())) - float(h)
+            return math.sqrt(float(np.einsum("i,i->", d, d))) - float(h)
+        return state_error(self.state(z), self.replica(z), h)
 
     # --- dynamics -----------------------------------------------------------------------------
 
@@ -189,13 +202,18 @@ class ConsensusAgent:
         return self._lti
 
     def derivative(self, t: float, z: np.ndarray) -> np.ndarray:
-        """dz/dt between jumps (module docstring)."""
-        model, n = self.model, self.n
-        dz = np.zeros_like(z)
-        dz[:n] = model.nominal(z[:n], t) + model.B @ self.applied_control(z)
-        dz[n : 2 * n] = model.nominal(z[n : 2 * n], t)
-        for sl in self._slot.values():
-            dz[sl] = model.nominal(z[sl], t)
+        """dz/dt between jumps (module docstring), on all copies at once.
+
+        NOTE: f runs once on the (n, copies) matrix of own state, replica and estimates, and
+        ``A x`` for every copy is one batched product (one gemv per copy inside numpy, so each
+        copy is bitwise the per-copy ``model.nominal``): the per-copy calls were most of the
+        run time of a nonlinear run, and bitwise equality keeps event times identical.
+        """
+        model, n, k = self.model, self.n, self._copies
+        x = z[: k * n].reshape(k, n)
+        dz = np.zeros(z.shape)
+        dz[: k * n] = ((model.A @ x[:, :, None])[:, :, 0] + model.f(x.T, t).T).reshape(-1)
+        dz[:n] += model.B @ self.applied_control(z)
         return dz
 
     def next_tick(self, after: float) -> float:
@@ -321,7 +339,8 @@ class ConsensusNetwork:
     def derivative(self, t, z):
         """The stacked closed loop (2.3)."""
         x = z.reshape(self.N, self.n)
-        drift = np.stack([self.model.nominal(xi, t) for xi in x])
+        # As in `ConsensusAgent.derivative`: one batched product and one call of f.
+        drift = (self.model.A @ x[:, :, None])[:, :, 0] + self.model.f(x.T, t).T
         return drift.reshape(-1) + self._coupling @ z
 
     def next_tick(self, after: float) -> float:

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
-import networkx as nx
+from typing import TYPE_CHECKING
+
 import numpy as np
 import scipy.linalg
 
 from etcsim.engine.topology import Topology
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 __all__ = ["algebraic_connectivity", "as_topology"]
 
@@ -17,6 +21,8 @@ def as_topology(graph: Topology | np.ndarray | nx.Graph) -> Topology:
     A networkx edge ``u -> v`` with attribute ``weight`` (default 1) means v receives from u;
     nodes are taken in sorted order.
     """
+    import networkx as nx
+
     if isinstance(graph, Topology):
         return graph
     if isinstance(graph, nx.Graph):

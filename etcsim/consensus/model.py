@@ -146,7 +146,7 @@ class AgentModel:
             gain = term.gain
 
             def sine(x, t):
-                out = np.zeros_like(x)
+                out = np.zeros(x.shape)
                 out[k_out] = gain * np.sin(x[k_in])
                 return out
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from etcsim.analysis.figures import plt, save_figure, saw_tooth
+from etcsim.analysis.figures import pyplot, save_figure, saw_tooth
 from etcsim.analysis.metrics import scalar_matrix
 
 __all__ = ["draw"]
@@ -26,7 +26,7 @@ def draw(scenario, topology, signals, records, folder, paths) -> list:
     if paths is not None:
         _, x = scalar_matrix(signals, "x", n)
         _, y = scalar_matrix(signals, "y", n)
-        fig, ax = plt.subplots(figsize=(6, 6))
+        fig, ax = pyplot().subplots(figsize=(6, 6))
         span = np.linspace(gamma.min(), gamma.max(), 400)
         for i, path in enumerate(paths):
             geo = path.sample(span)
@@ -42,7 +42,7 @@ def draw(scenario, topology, signals, records, folder, paths) -> list:
         ax.legend(fontsize="small")
         out.append(save_figure(fig, folder / "trajectories.png"))
 
-        fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+        fig, axes = pyplot().subplots(2, 1, figsize=(7, 5), sharex=True)
         _, u = scalar_matrix(signals, "u", n)
         _, r = scalar_matrix(signals, "r", n)
         _per_vehicle(axes[0], t, u, "u [m/s]")
@@ -57,21 +57,21 @@ def draw(scenario, topology, signals, records, folder, paths) -> list:
         axes[1].set_xlabel("t [s]")
         out.append(save_figure(fig, folder / "inputs.png"))
 
-        fig, ax = plt.subplots(figsize=(7, 3.5))
+        fig, ax = pyplot().subplots(figsize=(7, 3.5))
         _, V = scalar_matrix(signals, "V", n)
         _per_vehicle(ax, t, V, "V_i")
         ax.set(xlabel="t [s]", title="Path-following Lyapunov functions (Fig. 3.8)")
         ax.legend(fontsize="small")
         out.append(save_figure(fig, folder / "lyapunov.png"))
 
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig, ax = pyplot().subplots(figsize=(7, 3.5))
     _per_vehicle(ax, t, gamma, "gamma_i")
     ax.set(xlabel="t [s]", title="Path parameters (Fig. 3.9a)")
     ax.legend(fontsize="small")
     out.append(save_figure(fig, folder / "gammas.png"))
 
     if "gamma_err" in signals.column_names:
-        fig, axes = plt.subplots(n, 1, figsize=(7, 1.2 * n + 0.8), sharex=True, squeeze=False)
+        fig, axes = pyplot().subplots(n, 1, figsize=(7, 1.2 * n + 0.8), sharex=True, squeeze=False)
         eta = scalar_matrix(signals, "eta", n)[1] if "eta" in signals.column_names else None
         for i, ax in enumerate(axes[:, 0]):
             curve = saw_tooth(signals, records, i + 1, "gamma_err")

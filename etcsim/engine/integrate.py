@@ -311,14 +311,15 @@ class LtiPropagator:
 
     def _evaluator(self, t0: float, z0: np.ndarray) -> Callable:
         """z(t) for scalar or array `t` from ``z(t0) = z0``."""
-        za = np.append(z0, 1.0)
         n = self.n
+        za = np.empty(n + 1)
+        za[:n], za[n] = z0, 1.0
         if self._spectral is not None:
             lam, vec, inv = self._spectral
             coeff = inv @ za
 
             def evaluate(t):
-                if np.ndim(t) == 0:
+                if type(t) is float or np.ndim(t) == 0:
                     return (vec @ (np.exp(lam * (t - t0)) * coeff)).real[:n]
                 dt = np.asarray(t, dtype=float) - t0
                 return (vec @ (np.exp(np.outer(lam, dt)) * coeff[:, None])).real[:n]

@@ -95,6 +95,7 @@ class Simulation:
         self._seq = dict.fromkeys(self.agents, 0)
         self._topology_events = sorted(topology_events, key=lambda ev: ev[0])
         self._progress = progress
+        self._receivers: dict[tuple[int, int], np.ndarray] = {}
         self._needs_distance = any(
             getattr(m, "model", "") == "distance"
             for m in [channel.delay, *(ln.delay for ln in channel.links)]
@@ -112,7 +113,11 @@ class Simulation:
 
     def broadcast(self, src: int, t: float, out: Outgoing) -> Message:
         """Send `out` from agent `src` at `t` to its out-neighbours, or to those it addresses."""
-        receivers = self.topology.out_neighbours(src)
+        receivers = self._receivers.get((id(self.topology), src))
+        if receivers is None:
+            # NOTE: one column scan of the adjacency per sender and topology, not per broadcast.
+            receivers = self.topology.out_neighbours(src)
+            self._receivers[(id(self.topology), src)] = receivers
         if out.to is not None:
             stray = sorted(set(out.to) - set(receivers.tolist()))
             if stray:

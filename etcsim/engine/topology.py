@@ -11,7 +11,6 @@ import inspect
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import networkx as nx
 import numpy as np
 import scipy.linalg
 
@@ -95,6 +94,8 @@ def _generator_check(name: str, params: dict, directed: bool) -> list[tuple[str,
     The trial build uses a fixed seed: a random generator's feasibility (``n * d`` even for
     ``random_regular_graph``) does not depend on it.
     """
+    import networkx as nx
+
     fn = getattr(nx, name, None)
     if not _is_generator(fn):
         what = "a networkx graph generator (from networkx.generators)"
@@ -175,6 +176,8 @@ class Topology:
         cls, name: str, params: dict, *, directed: bool, seed: np.random.SeedSequence | None = None
     ) -> Topology:
         """From a networkx generator; an edge ``u -> v`` means v receives from u."""
+        import networkx as nx
+
         fn = getattr(nx, name)
         kwargs = dict(params)
         accepts = inspect.signature(fn).parameters
@@ -213,6 +216,8 @@ class Topology:
 
     def is_strongly_connected(self) -> bool:
         """A directed path joins every ordered pair of agents."""
+        import networkx as nx
+
         graph = nx.from_numpy_array(self.adjacency.T > 0, create_using=nx.DiGraph)
         return nx.is_strongly_connected(graph)
 
@@ -221,13 +226,52 @@ class Topology:
         return bool(np.allclose(self.adjacency.sum(axis=1), self.adjacency.sum(axis=0), atol=tol))
 
     def left_eigenvector(self) -> np.ndarray:
-        """Lemma 2.1: r > 0 with r^T L = 0 and sum(r) = 1, for a strongly connected graph."""
+        """Lemma 2.1: r > 0 with r^T L = 0 and sum(r) = 1, for a strongly connected graph.
+
+        Up to 64 agents, the null space of ``L^T`` by an SVD (cheap there, and bit for
+        bit the vector, hence the gains c = tau / a(L), of earlier releases). Above, one sparse
+        linear solve: with r_0 = 1, the other entries solve the reduced system
+        ``L[1:, 1:]^T r_1: = -L[0, 1:]^T``, which is non-singular for a strongly connected graph
+        (a principal minor of an irreducible singular M-matrix). A result that is not finite,
+        not positive or leaves a residual goes to the SVD too, which names why the graph does
+        not qualify.
+        """
+        svd_max = 64
+        r = self._left_eigenvector_solve() if self.n > svd_max else None
+        if r is not None:
+            return r
         null = scipy.linalg.null_space(self.laplacian().T)
         if null.shape[1] != 1:
             raise ValueError(f"graph is not strongly connected: dim null(L^T) = {null.shape[1]}")
         r = null[:, 0] / null[:, 0].sum()
         if np.any(r <= 0):
             raise ValueError("graph is not strongly connected: left eigenvector has r_i <= 0")
+        return r
+
+    def _left_eigenvector_solve(self) -> np.ndarray | None:
+        """The fast path of `left_eigenvector`, or None where it cannot vouch for its result."""
+        import warnings
+
+        import scipy.sparse
+        import scipy.sparse.linalg
+
+        n = self.n
+        if n == 1:
+            return np.ones(1)
+        lap_t = scipy.sparse.csc_matrix(self.laplacian().T)
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            try:
+                rest = scipy.sparse.linalg.spsolve(lap_t[1:, 1:], -lap_t[1:, 0].toarray()[:, 0])
+            except RuntimeError:  # an exactly singular factor
+                return None
+        r = np.concatenate(([1.0], np.atleast_1d(rest)))
+        if not np.isfinite(r).all() or np.any(r <= 0.0):
+            return None
+        r /= r.sum()
+        scale = np.abs(lap_t).sum(axis=1).max() * np.abs(r).max()
+        if np.abs(lap_t @ r).max() > 1e-10 * scale:
+            return None
         return r
 
     def undirected_pairs(self) -> list[tuple[int, int]]:

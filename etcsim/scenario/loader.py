@@ -75,7 +75,21 @@ def load_yaml(text: str, file: str, path: str = "") -> Any:
     yaml.YAMLError
         On a syntax error.
     """
-    loader = yaml.SafeLoader(text)
+    try:
+        return _load_checked(_FAST_LOADER, text, file, path)
+    except yaml.YAMLError:
+        if _FAST_LOADER is yaml.SafeLoader:
+            raise
+    # libyaml words some syntax errors differently: the pure-Python parser gives the message.
+    return _load_checked(yaml.SafeLoader, text, file, path)
+
+
+# libyaml's parser, where PyYAML was built with it: 20-50x faster on a large matrix.
+_FAST_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def _load_checked(loader_class: type, text: str, file: str, path: str) -> Any:
+    loader = loader_class(text)
     try:
         node = loader.get_single_node()
         if node is None:
@@ -383,4 +397,6 @@ def dump_scenario(scenario: Scenario) -> str:
 
     data = to_data(scenario)
     data[section_of(scenario.model)] = to_data(scenario.params)
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
+    # libyaml's emitter writes the same text as PyYAML's (checked on every shipped scenario).
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+    return yaml.dump(data, Dumper=dumper, sort_keys=False, default_flow_style=None)

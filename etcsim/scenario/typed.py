@@ -11,10 +11,13 @@ the dotted key path.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import types
 import typing
 from typing import Annotated, Any, Literal, Union, get_args, get_origin, get_type_hints
+
+import numpy as np
 
 from etcsim.config import Tag
 from etcsim.errors import ScenarioError
@@ -63,6 +66,37 @@ def _type_name(tp: Any) -> str:
     )
 
 
+_FLOATS = tuple[float, ...]
+_FLOAT_ROWS = tuple[tuple[float, ...], ...]
+
+
+def _plain_numbers(tp: Any, data: list) -> tuple | None:
+    """`data` as a ``tuple[float, ...]`` or ``tuple[tuple[float, ...], ...]`` in one pass.
+
+    A large matrix (a 1000 x 1000 adjacency) walked element by element through
+    `_Builder.value` costs seconds. When every entry is a finite int or float the result is
+    the same; otherwise this returns None and the element-wise walk names the bad entry.
+    """
+    if tp == _FLOATS:
+        rows, flat = None, data
+    elif tp == _FLOAT_ROWS and all(type(row) is list for row in data):
+        rows, flat = data, list(itertools.chain.from_iterable(data))
+    else:
+        return None
+    if not {type(v) for v in flat} <= {int, float}:
+        return None
+    try:
+        values = np.array(flat, dtype=float)
+    except OverflowError:
+        return None
+    if not np.isfinite(values).all():
+        return None
+    if rows is None:
+        return tuple(values.tolist())
+    it = iter(values.tolist())
+    return tuple(tuple(itertools.islice(it, len(row))) for row in rows)
+
+
 class _Builder:
     def __init__(self, file: str) -> None:
         self.file = file
@@ -96,6 +130,9 @@ class _Builder:
         if origin is tuple:
             if not isinstance(data, list):
                 self.fail(path, f"expected {_type_name(tp)}, found {_describe(data)}")
+            fast = _plain_numbers(tp, data)
+            if fast is not None:
+                return fast
             length = _fixed_length(tp)
             if length is None:
                 items = [get_args(tp)[0]] * len(data)

@@ -93,28 +93,19 @@ def _worker_start(parent: int) -> None:
         os._exit(1)
 
 
-_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
 @contextlib.contextmanager
 def _single_threaded_children():
     """Start worker processes with one BLAS/OpenMP thread each, unless the user chose otherwise.
 
     Each worker is one point's whole simulation; threaded BLAS inside every worker
     oversubscribes the cores (measured on 2 cores: 1.55x instead of 1.97x with 2 workers).
-    Children read these variables when they start, so they are set only while workers spawn.
+    Children read these variables when they start, so they are set only while workers spawn
+    (the policy is `etcsim.threads`).
     """
-    saved = {name: os.environ.get(name) for name in _THREAD_VARIABLES}
-    for name in _THREAD_VARIABLES:
-        os.environ.setdefault(name, "1")
-    try:
+    from etcsim.threads import one_thread_environment
+
+    with one_thread_environment():
         yield
-    finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
 
 
 @contextlib.contextmanager

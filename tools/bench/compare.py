@@ -20,6 +20,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from etcsim.threads import limit_threads
+
 ROOT = Path(__file__).resolve().parents[2]
 
 # Each workload is a Python snippet run with the tree's package first on sys.path; it prints
@@ -89,7 +91,7 @@ def worktree(rev: str) -> Iterator[Path]:
 
 def _time(tree: Path, snippet: str) -> float:
     code = snippet.format(root=ROOT, bench=ROOT / "tools" / "bench")
-    env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    env = dict(os.environ, PYTHONPATH=str(tree))  # one BLAS thread: limit_threads, below
     # cwd = the tree: `python -c` puts the working directory first on sys.path, before
     # PYTHONPATH and before the editable install's finder.
     out = subprocess.run(
@@ -129,4 +131,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with limit_threads():  # etcsim.threads: one BLAS thread unless the user set one
+        main()

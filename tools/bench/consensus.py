@@ -20,6 +20,7 @@ import numpy as np
 from etcsim.analysis.metrics import broadcast_times
 from etcsim.runner import simulate
 from etcsim.scenario import load_scenario
+from etcsim.threads import limit_threads
 
 SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "consensus_six_agents.yaml"
 RUNS = {
@@ -70,4 +71,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with limit_threads():  # etcsim.threads: one BLAS thread unless the user set one
+        main()

@@ -178,7 +178,7 @@ def memory(tree: Path, n: int, horizon: float, cap_gb: float) -> dict | None:
         f"sys.path.insert(0, {str(bench)!r})\n"
         f"from engine import memory_child; memory_child({n}, {horizon})"
     )
-    env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    env = dict(os.environ, PYTHONPATH=str(tree))  # one BLAS thread: limit_threads, below
     # cwd = the tree: `python -c` puts it first on sys.path, before the editable install.
     child = subprocess.Popen(
         [sys.executable, "-c", code], env=env, cwd=tree, stdout=subprocess.PIPE, text=True
@@ -280,4 +280,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    # Imported here: compare.py imports this module into older trees that lack etcsim.threads.
+    from etcsim.threads import limit_threads
+
+    with limit_threads():  # etcsim.threads: one BLAS thread unless the user set one
+        main()

@@ -18,6 +18,7 @@ import numpy as np
 from etcsim.models import MODELS
 from etcsim.runner import simulate
 from etcsim.scenario import load_scenario
+from etcsim.threads import limit_threads
 
 SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "cpf_delay.yaml"
 
@@ -66,4 +67,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with limit_threads():  # etcsim.threads: one BLAS thread unless the user set one
+        main()

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from etcsim import cli
+from etcsim.threads import limit_threads
 
 SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "cpf_delay_coordination.yaml"
 GRID = ["--grid", "cpf.threshold.c0=logspace(-3,-1.3,8)", "--grid", "channel.delay.value=0,2,5"]
@@ -40,4 +41,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with limit_threads():  # etcsim.threads: one BLAS thread unless the user set one
+        main()

@@ -1,0 +1,38 @@
+"""Heavy libraries load only where used (issue 14): a run without figures needs no matplotlib."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# networkx stays: `Topology.is_strongly_connected`, which every consensus check calls, uses it.
+HEAVY = ("matplotlib", "casadi")
+
+SNIPPET = """
+import sys
+import etcsim.cli, etcsim.models
+from etcsim.runner import simulate
+from etcsim.scenario import load_scenario
+simulate(load_scenario({path!r}))
+print(" ".join(m for m in {heavy!r} if m in sys.modules))
+"""
+
+
+def test_rendezvous_run_loads_no_plotting_or_casadi():
+    """Loading and simulating the rendezvous scenario imports neither matplotlib nor CasADi."""
+    code = SNIPPET.format(path=str(ROOT / "scenarios" / "rendezvous.yaml"), heavy=HEAVY)
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
+    )
+    assert out.stdout.split() == []
+
+
+def test_figures_still_draw(tmp_path):
+    """The lazy pyplot still gives figures (Agg backend, no screen)."""
+    import numpy as np
+
+    from etcsim.analysis.figures import plot_trajectories
+
+    path = plot_trajectories(np.zeros((2, 3, 2)), tmp_path / "x.png", "t")
+    assert path.stat().st_size > 0
