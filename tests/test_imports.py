@@ -6,8 +6,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# networkx stays: `Topology.is_strongly_connected`, which every consensus check calls, uses it.
-HEAVY = ("matplotlib", "casadi")
+# networkx only builds generated graphs (`graph.generator`).
+HEAVY = ("matplotlib", "casadi", "networkx")
 
 SNIPPET = """
 import sys
@@ -20,7 +20,7 @@ print(" ".join(m for m in {heavy!r} if m in sys.modules))
 
 
 def test_rendezvous_run_loads_no_plotting_or_casadi():
-    """Loading and simulating the rendezvous scenario imports neither matplotlib nor CasADi."""
+    """Loading and simulating the rendezvous scenario imports no matplotlib, CasADi, networkx."""
     code = SNIPPET.format(path=str(ROOT / "scenarios" / "rendezvous.yaml"), heavy=HEAVY)
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT

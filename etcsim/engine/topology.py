@@ -215,11 +215,14 @@ class Topology:
         return np.diag(self.adjacency.sum(axis=1)) - self.adjacency
 
     def is_strongly_connected(self) -> bool:
-        """A directed path joins every ordered pair of agents."""
-        import networkx as nx
+        """A directed path joins every ordered pair of agents (one strong component)."""
+        from scipy.sparse import csr_array
+        from scipy.sparse.csgraph import connected_components
 
-        graph = nx.from_numpy_array(self.adjacency.T > 0, create_using=nx.DiGraph)
-        return nx.is_strongly_connected(graph)
+        count, _ = connected_components(
+            csr_array(self.adjacency > 0), directed=True, connection="strong"
+        )
+        return count == 1
 
     def is_balanced(self, tol: float = 1e-12) -> bool:
         """In-degree equals out-degree at every node (1^T L = 0)."""

@@ -185,3 +185,21 @@ def test_scalar_trigger_is_bitwise_the_array_one(n):
         z = rng.normal(size=agent.z0.shape) * rng.uniform(1e-3, 10.0)
         t = float(rng.uniform(0.0, 10.0))
         assert agent._g(t, z) == float(state_error(z[:n], z[n : 2 * n], threshold(t)))
+
+
+def test_strong_connectivity_agrees_with_networkx():
+    """The strong-component count (scipy csgraph) against networkx on random digraphs."""
+    import networkx as nx
+
+    rng = np.random.default_rng(7)
+    verdicts = set()
+    for _ in range(60):
+        n = int(rng.integers(1, 9))
+        adjacency = (rng.random((n, n)) < 0.3) * 1.0
+        np.fill_diagonal(adjacency, 0.0)
+        expected = nx.is_strongly_connected(
+            nx.from_numpy_array(adjacency.T > 0, create_using=nx.DiGraph)
+        )
+        assert Topology(adjacency).is_strongly_connected() == expected
+        verdicts.add(expected)
+    assert verdicts == {True, False}
