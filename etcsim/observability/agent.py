@@ -306,8 +306,8 @@ class NavigationVehicle(_RangingAgent):
         increment = None
         if self.u_held is not None:
             if self.exact_increments:
-                increment = self.displacement.position(t) - self.displacement.position(self.t_last)
-                self.lam = self.displacement.position(t)
+                lam = self.displacement.position(t)
+                increment, self.lam = lam - self.lam, lam
             else:
                 increment = self.u_held
                 self.lam = self.lam + (t - self.t_last) * self.u_held

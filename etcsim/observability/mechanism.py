@@ -211,6 +211,10 @@ class _Ranging:
                         f"expected a finite path and velocity, found none at t={t:g}",
                     )
                 ]
+        lam0 = p.displacement.position(0.0) if p.displacement is not None else None
+        if lam0 is not None and np.abs(lam0).max() > 1e-9:
+            # lambda is int_0^t u (4.65): the filters and the truth start it at 0.
+            return [("ranging.displacement", f"expected lambda(0) = 0, found {lam0.tolist()}")]
         n = Topology.from_spec(scenario.graph).n
         if n != 1:
             return [("graph", f"expected 1 agent (one tracker carries both filters), found {n}")]

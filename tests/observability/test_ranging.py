@@ -184,6 +184,15 @@ def test_bad_input_is_one_line_exit_2(capsys, override, key, expected):
     assert err.startswith(f"error: {path}: {key}: ") and expected in err
 
 
+def test_navigation_displacement_starts_at_zero(capsys):
+    """lambda(t) = int_0^t u (4.65): a displacement not at 0 at t = 0 is refused."""
+    path = SCENARIOS / "ranging_example2.yaml"
+    shifted = "ranging.displacement.components=['1 + 50*sin(0.2*t)', '0', '0.3*t']"
+    assert cli.main(["validate", str(path), "--set", shifted]) == 2
+    err = capsys.readouterr().err
+    assert "ranging.displacement: expected lambda(0) = 0, found [1.0, 0.0, 0.0]" in err
+
+
 def test_navigation_needs_its_keys(capsys):
     path = SCENARIOS / "ranging_example2.yaml"
     assert cli.main(["validate", str(path), "--set", "ranging.beacon=null"]) == 2
