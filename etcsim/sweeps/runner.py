@@ -252,7 +252,8 @@ def run_sweep(
     folder.mkdir(parents=True, exist_ok=True)
     for p in points:
         recover(folder / p.id)  # hidden folders of writers that were killed
-    todo = [p for p in points if _finished(folder / p.id) is None]
+    summaries = {p.id: _finished(folder / p.id) for p in points}
+    todo = [p for p in points if summaries[p.id] is None]
     skipped = len(points) - len(todo)
     bar = tqdm(
         total=len(points),
@@ -266,14 +267,16 @@ def run_sweep(
         with bar:
             _run_points(todo, folder, workers, dask, bar)
     except KeyboardInterrupt:
-        done = [p for p in points if _finished(folder / p.id) is not None]
+        summaries.update({p.id: _finished(folder / p.id) for p in todo})
+        done = [p for p in points if summaries[p.id] is not None]
         if done:
-            _write_summary(out, done, meta)
+            _write_summary(out, done, summaries, meta)
         raise KeyboardInterrupt(
             f"{len(done)} of {len(points)} points finished, their summary in "
             f"{out / 'summary.parquet'}; the same command resumes the sweep"
         ) from None
-    table = _write_summary(out, points, meta)
+    summaries.update({p.id: _finished(folder / p.id) for p in todo})
+    table = _write_summary(out, points, summaries, meta)
     draw_sweep(out)
     return SweepResult(out, list(points), len(todo), skipped, table)
 
@@ -305,10 +308,12 @@ def _run_points(todo: Sequence[SweepPoint], folder: Path, workers: int, dask, ba
                 bar.update(1)
 
 
-def _write_summary(out: Path, points: Sequence[SweepPoint], meta: dict) -> pa.Table:
-    """``summary.parquet`` of `points` (each finished) and ``sweep.json``, atomically."""
-    summaries = [_finished(out / "points" / p.id) for p in points]
-    table = summary_table(points, summaries)
+def _write_summary(
+    out: Path, points: Sequence[SweepPoint], summaries: dict[str, dict], meta: dict
+) -> pa.Table:
+    """``summary.parquet`` of `points` (their `summaries` by id, read from disk) and
+    ``sweep.json``, atomically."""
+    table = summary_table(points, [summaries[p.id] for p in points])
     _write_atomically(out / "summary.parquet", lambda tmp: pq.write_table(table, tmp))
     _write_atomically(out / "sweep.json", lambda tmp: tmp.write_text(json.dumps(meta, indent=2)))
     return table
