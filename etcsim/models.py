@@ -9,7 +9,9 @@ A mechanism is a module-level object with:
 * ``metrics(scenario, topology, events, signals, records, reports) -> dict``: the summary's
   ``metrics``, where ``records`` is the per-event records table and ``reports`` maps agent ids
   to what each behaviour's ``report()`` returned; a ``metrics`` with a further parameter
-  ``estimates`` gets the estimates table there (one row per t, agent and neighbour);
+  ``estimates`` gets the estimates table there (one row per t, agent and neighbour); an entry
+  ``agents`` of the returned dict, ``{"1": {name: value}, ...}``, goes into the summary's
+  per-agent entries instead of its metrics;
 * ``figures(scenario, topology, events, signals, records, folder) -> list[Path]``;
 * ``error_metric``: the metric on the error axis of sweep charts;
 * optionally ``message_metric``: the column on their message axis (default ``broadcasts``);
@@ -60,6 +62,8 @@ _BUILTIN_PLACES = {
     "cpf": ("etcsim.cpf.mechanism", "CPF"),
     "coordination": ("etcsim.cpf.mechanism", "COORDINATION"),
     "ranging": ("etcsim.observability.mechanism", "RANGING"),
+    "dec": ("etcsim.dec.mechanism", "DEC"),
+    "dec_coordination": ("etcsim.dec.mechanism", "DEC_COORDINATION"),
 }
 
 

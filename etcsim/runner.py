@@ -75,6 +75,9 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         counts["violations"] = per_agent[int(i) - 1]
     takes_estimates = "estimates" in inspect.signature(mechanism.metrics).parameters
     extra = {"estimates": estimates} if takes_estimates else {}
+    metrics = mechanism.metrics(scenario, topology, events, signals, records, reports, **extra)
+    for i, values in metrics.pop("agents", {}).items():
+        agents[i].update(values)
     summary = {
         "scenario": scenario.name,
         "model": scenario.model,
@@ -82,9 +85,7 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
         "t_end": scenario.horizon,
         "totals": totals,
         "agents": agents,
-        "metrics": mechanism.metrics(
-            scenario, topology, events, signals, records, reports, **extra
-        ),
+        "metrics": metrics,
         "solver": dict(sorted(trace.counters.items())),
     }
     violations = tuple(trace.violations)

@@ -12,6 +12,7 @@ the horizontal and vertical frequencies differ (3-D observability).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,21 +49,30 @@ class StCurve:
         """Spatial dimension d."""
         return len(self.radii)
 
-    def position(self, gamma: float) -> np.ndarray:
-        """r(gamma), shape (d,)."""
+    def _terms(self, gamma, cos, sin) -> tuple[list, list]:
+        """r(gamma) and r'(gamma) as lists of components, with the given cos and sin."""
         a = gamma + self.phase
-        out = [self.radii[0] * np.cos(a), self.radii[1] * np.sin(a)]
+        ca, sa = cos(a), sin(a)
+        r = [self.radii[0] * ca, self.radii[1] * sa]
+        dr = [-self.radii[0] * sa, self.radii[1] * ca]
         if self.dim == 3:
-            out.append(self.radii[2] * np.sin(gamma / self.c + self.phase))
-        return np.array(out)
+            b = gamma / self.c + self.phase
+            r.append(self.radii[2] * sin(b))
+            dr.append(self.radii[2] / self.c * cos(b))
+        return r, dr
 
-    def tangent(self, gamma: float) -> np.ndarray:
-        """r'(gamma) = dr/dgamma, shape (d,)."""
-        a = gamma + self.phase
-        out = [-self.radii[0] * np.sin(a), self.radii[1] * np.cos(a)]
-        if self.dim == 3:
-            out.append(self.radii[2] / self.c * np.cos(gamma / self.c + self.phase))
-        return np.array(out)
+    def position(self, gamma) -> np.ndarray:
+        """r(gamma), shape (d,) or (d, k) for gamma of shape () or (k,)."""
+        return np.array(self._terms(gamma, np.cos, np.sin)[0])
+
+    def tangent(self, gamma) -> np.ndarray:
+        """r'(gamma) = dr/dgamma, shape (d,) or (d, k)."""
+        return np.array(self._terms(gamma, np.cos, np.sin)[1])
+
+    def frame(self, gamma: float) -> tuple[list[float], list[float]]:
+        """(r(gamma), r'(gamma)) of one scalar gamma as lists of floats (the fast path of the
+        trackers' right-hand side)."""
+        return self._terms(float(gamma), math.cos, math.sin)
 
     def desired(self, gamma: float, q: np.ndarray) -> np.ndarray:
         """p_d = r(gamma) + q (6.36), with q the target's (estimated) position."""

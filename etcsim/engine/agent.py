@@ -17,6 +17,10 @@ delivery and every tick of its instant (behaviour rule 10).
 The receiver's stale policy ``apply_newest`` keeps the newest sequence number per sender and
 message kind: a newer message of one kind never makes an older one of another kind stale.
 
+Planning a nonlinear segment waits for the instant's other events (a wake-up of its own at
+re-plan priority), so that a same-instant delivery does not discard an integration just made;
+the restarts and their states are the same either way.
+
 The agent keeps exactly one pending wake-up event (its *gate*) and never a pending store ``get``,
 so no request can swallow a message (style C11). A planned wake-up that an arrival overtook
 stays in simpy's heap until it falls due and is then ignored; such stale alarms are counted.
@@ -154,6 +158,14 @@ class HybridAgent:
                 self._record_point(t, z)
                 self.finished = True
                 return
+            if self._deferrable(t):
+                # Integrate only once the instant's other events are done: a delivery that
+                # arrives meanwhile restarts here, with nothing integrated in vain.
+                self._gate = Wake(env)
+                self._arm(t, Priority.REPLAN)
+                if (yield self._gate) is None:
+                    t, forced, late = env.now, None, False
+                    continue
             seg, klass = self._plan(t, z)
             self._seg = seg
             self._gate = Wake(env)
@@ -185,6 +197,14 @@ class HybridAgent:
         self._alarm_klass = klass
         self._alarm_priority = Priority.of(klass, self.index)
         alarm.fire(self._alarm_priority, self.sim.delay_until(t_wake, self.index), value=t_wake)
+
+    def _deferrable(self, t: float) -> bool:
+        """Whether planning at `t` may wait for the instant's remaining events: a nonlinear
+        segment (costly to integrate) with nothing of this agent's own due at `t`."""
+        if self.behaviour.lti() is not None:
+            return False
+        t_sample = min(self._next_sample.values(), default=math.inf)
+        return min(self._next_tick, t_sample, self._next_late) > t + self.sim.solver.time_tol
 
     def _plan(self, t: float, z: np.ndarray) -> tuple[Segment, int]:
         sim, b = self.sim, self.behaviour

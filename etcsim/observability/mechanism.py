@@ -25,6 +25,7 @@ import numpy as np
 
 from etcsim.config import config, param
 from etcsim.engine.topology import Topology
+from etcsim.estimation.covariances import Covariance, check_covariance, covariance_matrix
 from etcsim.estimation.motion import state_dim
 from etcsim.estimation.trajectories import TrajectorySpec
 from etcsim.observability.agent import FILTERS, NavigationVehicle, TargetTracker
@@ -32,39 +33,6 @@ from etcsim.observability.filters import NavEKF, NavLTVKF, RangeEKF, RangeLTVKF
 from etcsim.observability.regressors import ltv_model, model_degree
 
 __all__ = ["RANGING", "FilterSpec", "RangingParams"]
-
-Covariance = tuple[float, ...] | tuple[tuple[float, ...], ...]
-"""A covariance in YAML: its diagonal as a list, or the whole matrix as a list of rows."""
-
-
-def covariance_matrix(value: Covariance) -> np.ndarray:
-    """The matrix of a YAML covariance: a diagonal list or a list of rows."""
-    a = np.array(value, dtype=float)
-    return np.diag(a) if a.ndim == 1 else a
-
-
-def _check_covariance(
-    key: str, value: Covariance, n: int, *, definite: bool
-) -> list[tuple[str, str]]:
-    """Shape n x n, symmetric, positive definite (or semidefinite where `definite` is False)."""
-    a = np.array(value, dtype=float) if len({np.ndim(r) for r in value}) == 1 else None
-    if a is None or a.ndim not in (1, 2) or (a.ndim == 2 and a.shape[0] != a.shape[1]):
-        return [(key, f"expected a diagonal of {n} numbers or a {n} x {n} matrix")]
-    m = covariance_matrix(value)
-    if len(m) != n:
-        return [
-            (key, f"expected a diagonal of {n} numbers or a {n} x {n} matrix, found size {len(m)}")
-        ]
-    if not np.allclose(m, m.T, rtol=0.0, atol=1e-12 * max(np.abs(m).max(), 1e-300)):
-        return [(key, "expected a symmetric matrix, found one that is not")]
-    low = float(np.linalg.eigvalsh(m)[0])
-    if definite and low <= 0.0:
-        return [(key, f"expected a positive definite matrix, found smallest eigenvalue {low:.3g}")]
-    if not definite and low < -1e-12 * max(np.abs(m).max(), 1e-300):
-        return [
-            (key, f"expected a positive semidefinite matrix, found smallest eigenvalue {low:.3g}")
-        ]
-    return []
 
 
 @config
@@ -136,11 +104,11 @@ class RangingParams:
             return [("prior", f"expected {sizes['ekf']} numbers, found {len(self.prior)}")]
         cov_key = "position_cov" if self.problem == "target" else "velocity_cov"
         value = getattr(self, cov_key)
-        errors = [] if value is None else _check_covariance(cov_key, value, n, definite=False)
+        errors = [] if value is None else check_covariance(cov_key, value, n, definite=False)
         for name in FILTERS:
             spec = getattr(self, name)
-            errors += _check_covariance(f"{name}.P0", spec.P0, sizes[name], definite=True)
-            errors += _check_covariance(f"{name}.Q", spec.Q, sizes[name], definite=False)
+            errors += check_covariance(f"{name}.P0", spec.P0, sizes[name], definite=True)
+            errors += check_covariance(f"{name}.Q", spec.Q, sizes[name], definite=False)
         return errors[:1]
 
     def _dim_of(self, key: str) -> int:

@@ -185,7 +185,11 @@ def test_issue_reproduction_fires_agent_5_on_time(tolerances, tol):
 def test_shipped_scenarios_report_no_violation(path):
     """The first second of every shipped scenario: zero invariant violations."""
     short = ["horizon=1.0"]
-    if load_scenario(path).model == "ranging":
-        short.append("ranging.tail=1.0")  # the metrics' tail window lies inside the horizon
+    model = load_scenario(path).model
+    # The metrics' windows lie inside the horizon.
+    if model == "ranging":
+        short.append("ranging.tail=1.0")
+    if model.startswith("dec"):
+        short += ["dec.report.tail=1.0", "dec.report.after=0", "dec.report.rate_after=0"]
     run = simulate(load_scenario(path, short))
     assert run.summary["totals"]["violations"] == 0

@@ -1,0 +1,464 @@
+"""The ``dec`` and ``dec_coordination`` models: distributed estimation and control (thesis Ch. 6).
+
+Both read the scenario section ``dec:``. ``dec`` simulates trackers that localise a target from
+ranges with the distributed EKF and pursue it on S-T curves, coordinated through the channel
+(spec 06 §1-§5, §7); ``dec_coordination`` the coordination layer alone under ideal tracking
+(e = 0), for the Lemma 6.2 / 6.4 checks (spec 06 §8 S3, S6).
+
+Metrics of ``dec`` (names fixed; each scalar is the maximum over trackers, the per-tracker
+values are in the summary's agent entries; windows from ``dec.report``):
+``xtilde_tail_mean`` (mean ||x-tilde|| over the last ``tail`` s), ``xtilde_max_after`` (max for
+t >= ``after``), ``xtilde_settle_time`` (from when ||x-tilde|| < ``settle_xtilde`` for good),
+``e_tail_mean`` (mean pursuit error ||e||, tail), ``range_tail_min`` / ``range_tail_max``
+(||p - q|| for t >= ``after``), ``coord_err_tail`` (max over the tail of max_ij |gamma_i -
+gamma_j|), ``coord_settle_time`` (from when that is < ``settle_coord`` for good),
+``gamma_dot_dev_mean`` (mean |gamma' - bar-omega| for t >= ``rate_after``),
+``tail_angle_dev_deg`` (max over the tail of the deviation of the horizontal bearing gaps
+between neighbouring trackers, seen from the target, from 360/N degrees),
+``pos_cov_sqrt_lmax_final`` (sqrt of the largest eigenvalue of the position block of P_k|k at
+the last fused epoch) and ``pos_cov_sqrt_lmax_spread`` ((max - min) / mean of it over
+trackers), ``dekf_broadcasts`` and ``coord_broadcasts`` (totals over trackers, the broadcasts
+at k = 0 and t = 0 included), ``dekf_late`` and ``dekf_missing`` (pairs that arrived after
+their deadline, or were missing at it).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from etcsim.analysis.metrics import scalar_matrix, signal_matrix
+from etcsim.config import config, param
+from etcsim.dec.agent import (
+    Coordination,
+    CoordinationNetwork,
+    CoordinationTracker,
+    DecTracker,
+    Dekf,
+    TrackingLaw,
+)
+from etcsim.dec.control import input_matrix, right_inverse
+from etcsim.dec.st_curves import StCurve
+from etcsim.engine.topology import Topology
+from etcsim.estimation.covariances import Covariance, check_covariance, covariance_matrix
+from etcsim.estimation.gaussian import Estimate
+from etcsim.estimation.motion import substep_noise, transition
+from etcsim.estimation.trajectories import TrajectorySpec
+from etcsim.triggers import ExpDecayThreshold, Threshold
+
+__all__ = ["DEC", "DEC_COORDINATION", "DecParams"]
+
+_BOUNDS = {
+    2: ((0.0, 2.0), (-0.4, 0.4)),
+    3: ((0.0, 10.0), (-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0)),
+}
+"""Spec 06 §1.1 input bounds (EXTERNAL; omega_3 symmetric in 3-D)."""
+
+
+@config
+class TrackerInit:
+    """Initial state and prior of one tracker (spec 06 §9.2)."""
+
+    p: tuple[float, ...] | None = param(None, doc="initial position p(0), m (model dec)")
+    attitude: tuple[float, ...] | None = param(
+        None, doc="initial attitude: [psi] in 2-D, Euler angles [phi, theta, psi] (ZYX) in 3-D"
+    )
+    gamma: float = param(doc="initial path parameter gamma(0), rad; gamma'(0) = 0")
+    x_hat: tuple[float, ...] | None = param(
+        None, doc="prior mean x-hat_0 = (q, v) of the target (model dec)"
+    )
+    P0: Covariance | None = param(None, doc="prior covariance: its diagonal, or the matrix")
+
+
+@config
+class CurveSpec:
+    """The S-T curves r(gamma) (6.14)-(6.17) and the nominal path speed."""
+
+    omega_bar: float = param(doc="nominal path speed bar-omega (nonzero), rad/s")
+    radii: tuple[float, ...] = param((30.0, 30.0), doc="(rx, ry) in 2-D, (rx, ry, rz) in 3-D, m")
+    c: float = param(2.0, doc="frequency ratio of the vertical term (3-D), not 0 or 1")
+    phases: tuple[float, ...] | None = param(
+        None, doc="phase offsets gamma_0 per tracker, rad (omitted: 2 pi (i - 1) / N)"
+    )
+
+
+@config
+class ControllerSpec:
+    """The tracking law (spec 06 §3.3)."""
+
+    type: Literal["I", "II"] = param("II", doc="Type I (gamma' = omega_d) or Type II")
+    epsilon: tuple[float, ...] = param(doc="look-ahead vector epsilon, epsilon_1 != 0, m")
+    K_p: Covariance = param(doc="gain K_p: its diagonal, or the matrix")
+    k_gamma: float = param(500.0, doc="gain k_gamma of Type II", gt=0.0)
+    saturate: bool = param(True, doc="clip the inputs componentwise to `bounds`")
+    bounds: tuple[tuple[float, float], ...] | None = param(
+        None,
+        doc="[lo, hi] per input (v1, omega_3) or (v1, omega_1..3); omitted: spec 06 §1.1",
+    )
+    target: Literal["estimate", "truth"] = param(
+        "estimate", doc="the controller's target: the DEKF's estimate, or the truth plus `bias`"
+    )
+    bias: tuple[float, ...] | None = param(
+        None, doc="constant position bias b of q-hat = q + b (target: truth), m"
+    )
+
+
+@config
+class CoordinationSpec:
+    """Coordination of the path parameters (spec 06 §4, §6.2)."""
+
+    mode: Literal["none", "periodic", "etc", "continuous"] = param(
+        "periodic",
+        doc="none (v_c = 0), periodic coord messages, event-triggered ones, or the oracle "
+        "network (continuous, dec_coordination only)",
+    )
+    k_c: float = param(0.2, doc="consensus gain k_c", gt=0.0)
+    period: float = param(0.1, doc="period T_c of periodic coord messages, s", gt=0.0)
+    threshold: Threshold = param(
+        default_factory=lambda: ExpDecayThreshold(c0=0.1, c1=2.0, c2=0.05),
+        doc="h(t) of the trigger (6.75), (6.81)",
+    )
+    delay_compensation: bool = param(
+        True, doc="extrapolate a received gamma from its time stamp (spec 06 §6.2)"
+    )
+
+
+@config
+class DekfSpec:
+    """The distributed EKF (spec 06 §5)."""
+
+    period: float = param(2.0, doc="epoch length T_s = range period, s", gt=0.0)
+    V: float = param(doc="assumed inverse range variance V, 1/m^2 (spec 06 A1)", gt=0.0)
+    Q: Covariance = param(doc="process noise per sub-step: its diagonal, or the matrix")
+    substeps: int = param(20, doc="prediction sub-steps M per epoch (spec 06 §5.2)", ge=1)
+    pi_self: float | None = param(
+        None, doc="fusion weight pi^[i,i] (omitted: 1 / (1 + |N_in|)); neighbours share the rest"
+    )
+
+
+@config
+class ReportSpec:
+    """The windows and thresholds of the metrics (spec 06 §10.2)."""
+
+    tail: float = param(100.0, doc="tail window: the last `tail` seconds", gt=0.0)
+    after: float = param(0.0, doc="start of the xtilde_max_after and range windows, s", ge=0.0)
+    rate_after: float = param(100.0, doc="start of the gamma_dot_dev_mean window, s", ge=0.0)
+    settle_xtilde: float = param(3.0, doc="threshold of xtilde_settle_time, m", gt=0.0)
+    settle_coord: float = param(0.2, doc="threshold of coord_settle_time, rad", gt=0.0)
+
+
+@config
+class DecParams:
+    """Section ``dec:`` of a scenario (spec 06)."""
+
+    target: TrajectorySpec | None = param(None, doc="true target trajectory q(t) (model dec)")
+    range_std: float = param(0.5, doc="range noise standard deviation, m (spec 06 A2)", ge=0.0)
+    depth_offset: float = param(0.0, doc="known vertical offset h_z of the ranges, m")
+    fusion_delay: float = param(
+        0.0, doc="fusion deadline tau_f after each epoch, in [0, T_s), s (0: same instant)"
+    )
+    curve: CurveSpec = param(doc="S-T curves")
+    controller: ControllerSpec | None = param(None, doc="tracking law (model dec)")
+    coordination: CoordinationSpec = param(default_factory=CoordinationSpec, doc="coordination")
+    dekf: DekfSpec | None = param(None, doc="distributed EKF (model dec)")
+    trackers: tuple[TrackerInit, ...] = param(doc="one initial state per tracker")
+    report: ReportSpec = param(default_factory=ReportSpec, doc="metric windows")
+
+
+def _euler_rotation(phi: float, theta: float, psi: float) -> np.ndarray:
+    """R = Rz(psi) Ry(theta) Rx(phi) (spec 06 §1.1, ZYX)."""
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    rz = np.array([[cp, -sp, 0.0], [sp, cp, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[ct, 0.0, st], [0.0, 1.0, 0.0], [-st, 0.0, ct]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cf, -sf], [0.0, sf, cf]])
+    return rz @ ry @ rx
+
+
+def phases(p: DecParams) -> tuple[float, ...]:
+    """gamma_0 per tracker: as given, or 2 pi (i - 1) / N (spec 06 §2.2, A7)."""
+    n = len(p.trackers)
+    return p.curve.phases or tuple(2 * np.pi * i / n for i in range(n))
+
+
+def _check_dec(p: DecParams, n: int) -> list[tuple[str, str]]:
+    """Model ``dec``: every key present, sizes consistent, matrices definite."""
+    for key in ("target", "controller", "dekf"):
+        if getattr(p, key) is None:
+            return [(f"dec.{key}", "missing; model dec needs it")]
+    d = p.target.dim
+    c, f = p.controller, p.dekf
+    sizes = {
+        "dec.curve.radii": (len(p.curve.radii), d),
+        "dec.controller.epsilon": (len(c.epsilon), d),
+    }
+    if c.bias is not None:
+        sizes["dec.controller.bias"] = (len(c.bias), d)
+    for key, (found, wanted) in sizes.items():
+        if found != wanted:
+            return [(key, f"expected {wanted} numbers (the target is {d}-D), found {found}")]
+    if c.epsilon[0] == 0.0:
+        return [("dec.controller.epsilon", "expected epsilon_1 != 0 (else Delta is singular)")]
+    if c.bias is not None and c.target != "truth":
+        return [("dec.controller.bias", "expected no bias unless target is truth")]
+    errors = check_covariance("dec.controller.K_p", c.K_p, d, definite=True)
+    errors += check_covariance("dec.dekf.Q", f.Q, 2 * d, definite=True)
+    if c.bounds is not None:
+        m = 2 if d == 2 else 4
+        if len(c.bounds) != m or any(len(b) != 2 or b[0] > b[1] for b in c.bounds):
+            errors.append(("dec.controller.bounds", f"expected {m} pairs [lo, hi], lo <= hi"))
+    if not 0.0 <= p.fusion_delay < f.period:
+        errors.append(
+            ("dec.fusion_delay", f"expected a value in [0, {f.period:g}) s, found {p.fusion_delay}")
+        )
+    if f.pi_self is not None and not 0.0 < f.pi_self <= 1.0:
+        errors.append(("dec.dekf.pi_self", f"expected a value in (0, 1], found {f.pi_self}"))
+    for i, tr in enumerate(p.trackers):
+        key = f"dec.trackers.{i}"
+        for name, wanted in (("p", d), ("attitude", 1 if d == 2 else 3), ("x_hat", 2 * d)):
+            value = getattr(tr, name)
+            if value is None or len(value) != wanted:
+                found = "none" if value is None else len(value)
+                errors.append((f"{key}.{name}", f"expected {wanted} numbers, found {found}"))
+        if tr.P0 is None:
+            errors.append((f"{key}.P0", "missing; model dec needs the prior covariance"))
+        else:
+            errors += check_covariance(f"{key}.P0", tr.P0, 2 * d, definite=True)
+    if p.coordination.mode == "continuous":
+        errors.append(
+            (
+                "dec.coordination.mode",
+                "expected none, periodic or etc (continuous is the oracle "
+                "network of dec_coordination)",
+            )
+        )
+    if n > 1 and p.coordination.mode == "none":
+        errors.append(("dec.coordination.mode", "expected periodic or etc for several trackers"))
+    return errors[:1]
+
+
+class _Dec:
+    """The ``dec`` mechanism, and with ``full=False`` the ``dec_coordination`` one."""
+
+    Params = DecParams
+    section = "dec"
+
+    def __init__(self, full: bool) -> None:
+        self.full = full
+        self.error_metric = "xtilde_tail_mean" if full else "coord_err_tail"
+        self.message_metric = "broadcasts_dekf" if full else "broadcasts"
+
+    def check(self, scenario) -> list[tuple[str, str]]:
+        """Sizes, the graph (every tracker with an in-neighbour when several), the windows."""
+        p = scenario.params
+        if scenario.topology_events:
+            return [("topology_events", "expected none: Chapter 6 assumes a fixed graph")]
+        topo = Topology.from_spec(scenario.graph)
+        n = len(p.trackers)
+        if topo.n != n:
+            return [("graph", f"expected {n} agents (dec.trackers), found {topo.n}")]
+        if n > 1:
+            for i in range(n):
+                if not topo.in_neighbours(i).size:
+                    return [
+                        (
+                            "graph",
+                            f"expected an in-neighbour of every tracker, found none "
+                            f"for tracker {i + 1}",
+                        )
+                    ]
+        if p.curve.phases is not None and len(p.curve.phases) != n:
+            return [("dec.curve.phases", f"expected {n} values, found {len(p.curve.phases)}")]
+        if p.curve.omega_bar == 0.0:
+            return [("dec.curve.omega_bar", "expected a nonzero path speed")]
+        for key in ("tail", "after", "rate_after"):
+            if getattr(p.report, key) > scenario.horizon:
+                return [(f"dec.report.{key}", f"expected at most the horizon {scenario.horizon:g}")]
+        try:
+            StCurve(tuple(p.curve.radii), 0.0, p.curve.c)
+        except ValueError as exc:
+            return [("dec.curve", str(exc))]
+        if not self.full:
+            if p.coordination.mode == "none":
+                return [("dec.coordination.mode", "expected continuous, periodic or etc")]
+            return []
+        return _check_dec(p, n)
+
+    def has_positions(self, scenario) -> bool:
+        """Trackers have positions; ideal tracking has none."""
+        return self.full
+
+    def tick_periods(self, scenario) -> dict[str, float]:
+        """Epochs and periodic coordination messages."""
+        p = scenario.params
+        periods = {"dec.dekf.period": p.dekf.period} if self.full else {}
+        if p.coordination.mode == "periodic":
+            periods["dec.coordination.period"] = p.coordination.period
+        return periods
+
+    def _coordination(self, scenario) -> Coordination:
+        c = scenario.params.coordination
+        return Coordination(
+            c.mode, c.k_c, c.period, c.threshold, c.delay_compensation, scenario.monitoring
+        )
+
+    def behaviours(self, scenario, topology, topologies, seeds):
+        """One `DecTracker` per tracker; or the ideal-tracking agents (or oracle network)."""
+        p = scenario.params
+        coordination = self._coordination(scenario)
+        gamma0 = [tr.gamma for tr in p.trackers]
+        omega_bar = p.curve.omega_bar
+        if not self.full:
+            if coordination.mode == "continuous":
+                return [
+                    CoordinationNetwork(gamma0, topology.laplacian(), omega_bar, coordination.k_c)
+                ]
+            return [
+                CoordinationTracker(
+                    i, omega_bar, gamma0[i], topology.in_neighbours(i), coordination
+                )
+                for i in range(topology.n)
+            ]
+        d = p.target.dim
+        c, f = p.controller, p.dekf
+        delta = input_matrix(c.epsilon)
+        bounds = np.array(c.bounds or _BOUNDS[d], dtype=float) if c.saturate else None
+        step = f.period / f.substeps
+        out = []
+        for i, tr in enumerate(p.trackers):
+            neighbours = topology.in_neighbours(i)
+            law = TrackingLaw(
+                curve=StCurve(tuple(p.curve.radii), phases(p)[i], p.curve.c),
+                omega_bar=omega_bar,
+                epsilon=np.array(c.epsilon, dtype=float),
+                delta_bar=right_inverse(delta),
+                k_p=covariance_matrix(c.K_p),
+                k_gamma=c.k_gamma,
+                law=c.type,
+                bounds=bounds,
+            )
+            pi_self = f.pi_self if f.pi_self is not None else 1.0 / (1 + neighbours.size)
+            dekf = Dekf(
+                period=f.period,
+                transition=transition(f.period, d, 1),
+                noise=substep_noise(covariance_matrix(f.Q), f.period, step, d, 1),
+                v=f.V,
+                pi_self=pi_self if neighbours.size else 1.0,
+                fusion_delay=p.fusion_delay,
+                range_std=p.range_std,
+                depth_offset=p.depth_offset,
+            )
+            attitude = tr.attitude[0] if d == 2 else _euler_rotation(*tr.attitude)
+            oracle = None
+            if c.target == "truth":
+                oracle = np.array(c.bias or np.zeros(d), dtype=float)
+            out.append(
+                DecTracker(
+                    i,
+                    law,
+                    coordination,
+                    dekf,
+                    neighbours,
+                    topology.out_neighbours(i).size > 0,
+                    (np.array(tr.p, dtype=float), attitude),
+                    tr.gamma,
+                    Estimate(0.0, tr.x_hat, covariance_matrix(tr.P0)),
+                    p.target,
+                    oracle,
+                    seeds.sensor_rng(i, 0),
+                )
+            )
+        return out
+
+    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
+        """The metrics of the module docstring."""
+        p, n = scenario.params, topology.n
+        t, gamma = scalar_matrix(signals, "gamma", n)
+        out = _coordination_metrics(p, scenario.horizon, t, gamma, signals, n)
+        kinds = events.column("msg_kind").to_numpy(zero_copy_only=False)
+        sent = events.column("kind").to_numpy(zero_copy_only=False) == "broadcast"
+        out["coord_broadcasts"] = int(np.sum(sent & (kinds == "coord")))
+        if not self.full:
+            return out
+        per = _tracking_metrics(p, scenario.horizon, t, signals, records, n)
+        out.update({name: float(np.max(values)) for name, values in per.items()})
+        final = per["pos_cov_sqrt_lmax_final"]
+        out["pos_cov_sqrt_lmax_spread"] = float((final.max() - final.min()) / final.mean())
+        out["dekf_broadcasts"] = int(np.sum(sent & (kinds == "dekf")))
+        for name in ("dekf_late", "dekf_missing"):
+            out[name] = int(sum(rep[name] for rep in reports.values()))
+        out["agents"] = {
+            str(i + 1): {name: float(values[i]) for name, values in per.items()} for i in range(n)
+        }
+        return out
+
+    def figures(self, scenario, topology, events, signals, records, folder):
+        """Figs. 6.8-6.16: trajectories with ellipses, errors, gamma and gamma'."""
+        from etcsim.dec import figures
+
+        return figures.draw(scenario, topology, events, signals, records, folder, self.full)
+
+
+def _last_exceedance(t: np.ndarray, values: np.ndarray, threshold: float) -> float:
+    """The first grid time from which `values` < `threshold` for good (0 if always)."""
+    above = np.flatnonzero(values >= threshold)
+    if not above.size:
+        return 0.0
+    k = above[-1] + 1
+    return float(t[k]) if k < t.size else float(t[-1])
+
+
+def _coordination_metrics(p: DecParams, horizon: float, t, gamma, signals, n) -> dict:
+    """Pairwise coordination error, its settling time and the path-speed deviation."""
+    r = p.report
+    spread = gamma.max(axis=1) - gamma.min(axis=1)
+    tail = t >= horizon - r.tail - 1e-9
+    _, rate = scalar_matrix(signals, "gamma_dot", n)
+    late = t >= r.rate_after - 1e-9
+    return {
+        "coord_err_tail": float(spread[tail].max()),
+        "coord_settle_time": _last_exceedance(t, spread, r.settle_coord),
+        "gamma_dot_dev_mean": float(
+            np.max(np.mean(np.abs(rate[late] - p.curve.omega_bar), axis=0))
+        ),
+    }
+
+
+def _tracking_metrics(p: DecParams, horizon: float, t, signals, records, n) -> dict:
+    """Per-tracker estimation, pursuit, range, formation and covariance metrics, shape (N,)."""
+    r = p.report
+    tail = t >= horizon - r.tail - 1e-9
+    after = t >= r.after - 1e-9
+    _, xt = scalar_matrix(signals, "xtilde", n)
+    _, e = scalar_matrix(signals, "e", n)
+    _, rng = scalar_matrix(signals, "range", n)
+    per = {
+        "xtilde_tail_mean": xt[tail].mean(axis=0),
+        "xtilde_max_after": xt[after].max(axis=0),
+        "xtilde_settle_time": np.array(
+            [_last_exceedance(t, xt[:, i], r.settle_xtilde) for i in range(n)]
+        ),
+        "e_tail_mean": e[tail].mean(axis=0),
+        "range_tail_min": rng[after].min(axis=0),
+        "range_tail_max": rng[after].max(axis=0),
+    }
+    if n > 1:
+        _, pos = signal_matrix(signals, "p", n)
+        _, q = signal_matrix(signals, "q", n)
+        rel = pos[tail][..., :2] - q[tail][..., :2]
+        bearing = np.sort(np.mod(np.arctan2(rel[..., 1], rel[..., 0]), 2 * np.pi), axis=1)
+        gaps = np.diff(np.concatenate([bearing, bearing[:, :1] + 2 * np.pi], axis=1), axis=1)
+        dev = np.degrees(np.abs(gaps - 2 * np.pi / n)).max(axis=0)
+        per["tail_angle_dev_deg"] = np.full(n, dev.max())
+    hooks = records.column("hook").to_numpy(zero_copy_only=False)
+    agents = records.column("agent").to_numpy()
+    sd = records.column("pos_sd_max").to_numpy()
+    fused = hooks == "late_tick"
+    per["pos_cov_sqrt_lmax_final"] = np.array([sd[fused & (agents == i + 1)][-1] for i in range(n)])
+    return per
+
+
+DEC = _Dec(full=True)
+DEC_COORDINATION = _Dec(full=False)
