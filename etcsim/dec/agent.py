@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from operator import mul
 from typing import NamedTuple
 
 import numpy as np
@@ -300,6 +299,7 @@ class DecTracker(_Copies):
         self._setup_copies(neighbours, gamma0, coordination)
         self.send, self.target, self.oracle, self.rng = send, target, oracle, rng
         d = self.dim = law.curve.dim
+        self._dot = _dot2 if d == 2 else _dot3
         self.n = 2 * d
         att = 1 if d == 2 else 9
         self._gamma, self._e_gamma = d + att, d + att + 1
@@ -335,12 +335,12 @@ class DecTracker(_Copies):
 
     # --- the closed loop ----------------------------------------------------------------------
 
-    def _rows(self, zl: list[float]) -> tuple:
-        """The rows of R from the state as a list: built from psi in 2-D, read in 3-D."""
+    def _frame(self, zl: list[float]) -> tuple[tuple, tuple]:
+        """(rows of R, rows of R^T) from the state as a list: from psi in 2-D, read in 3-D."""
         if self.dim == 2:
             c, s = math.cos(zl[2]), math.sin(zl[2])
-            return ((c, -s), (s, c))
-        return (zl[3:6], zl[6:9], zl[9:12])
+            return ((c, -s), (s, c)), ((c, s), (-s, c))
+        return (zl[3:6], zl[6:9], zl[9:12]), (zl[3:12:3], zl[4:12:3], zl[5:12:3])
 
     def _target(self, t: float, zl: list[float]) -> tuple[list[float], list[float]]:
         """(q-hat, v-hat) the controller uses at t."""
@@ -349,37 +349,36 @@ class DecTracker(_Copies):
         q = (self.target.position(t) + self.oracle).tolist()
         return q, self.target.velocity(t).tolist()
 
-    def loop(self, t: float, z: np.ndarray) -> _Loop:
+    def loop(self, t: float, z: np.ndarray) -> tuple:
         """The closed loop at one instant (spec 06 §3), in plain floats: the fast path of the
-        right-hand side, which the solver calls thousands of times per segment.
+        right-hand side, which the solver calls thousands of times per segment. The fields of
+        `_Loop`, as a plain tuple.
 
         u = Delta-bar (R^T (r'(gamma) omega_d + v-hat) - K_p e_p-hat) (6.50), saturated
         componentwise; Type II: e_gamma' = -k_gamma e_gamma + e_p-hat^T R^T r'(gamma) (6.61),
         gamma' = omega_d + e_gamma; Type I: gamma' = omega_d, e_gamma' = 0.
         """
-        law = self.law
+        law, dot = self.law, self._dot
         zl = z.tolist()
-        rows = self._rows(zl)
+        rows, cols = self._frame(zl)
         gamma, e_gamma = zl[self._gamma], zl[self._e_gamma]
         q_hat, v_hat = self._target(t, zl)
         v_c = self.correction_speed(t, gamma)
         omega_d = self.omega_bar + v_c
         r, dr = law.curve.frame(gamma)
-        cols = tuple(zip(*rows, strict=True))  # the rows of R^T
         a = list(map(_sub3, zl, r, q_hat))
-        e_p = [_dot(col, a) - e for col, e in zip(cols, law.eps, strict=True)]
-        dr_body = [_dot(col, dr) for col in cols]
         w = [x * omega_d + v for x, v in zip(dr, v_hat, strict=True)]
-        feed = [_dot(col, w) - _dot(k, e_p) for col, k in zip(cols, law.kp, strict=True)]
-        u = [_dot(row, feed) for row in law.db]
+        e_p = [dot(col, a) - e for col, e in zip(cols, law.eps, strict=True)]
+        feed = [dot(col, w) - dot(k, e_p) for col, k in zip(cols, law.kp, strict=True)]
+        u = [dot(row, feed) for row in law.db]
         if law.bounds is not None:
             u = [min(max(ui, lo), hi) for ui, (lo, hi) in zip(u, law.box, strict=True)]
         if law.law == "II":
-            b = _dot(e_p, dr_body)
+            b = dot(e_p, [dot(col, dr) for col in cols])
             gamma_dot, e_gamma_dot = omega_d + e_gamma, -law.k_gamma * e_gamma + b
         else:
             gamma_dot, e_gamma_dot = omega_d, 0.0
-        return _Loop(rows, u, v_c, gamma_dot, e_gamma_dot, q_hat, v_hat)
+        return rows, u, v_c, gamma_dot, e_gamma_dot, q_hat, v_hat
 
     def lti(self) -> None:
         """The tracking loop is nonlinear."""
@@ -387,8 +386,7 @@ class DecTracker(_Copies):
 
     def derivative(self, t, z):
         """p' = R [v1, 0, 0]^T, R' = R S(omega) (or psi' = omega_3), gamma', e_gamma', q-hat'."""
-        lp = self.loop(t, z)
-        rows, u = lp.rows, lp.u
+        rows, u, _, gamma_dot, e_gamma_dot, _, v_hat = self.loop(t, z)
         rate = [row[0] * u[0] for row in rows]
         if self.dim == 2:
             rate.append(u[1])
@@ -396,7 +394,7 @@ class DecTracker(_Copies):
             w1, w2, w3 = u[1:]
             for a, b, c in rows:  # (R S(omega))_i = (b w3 - c w2, c w1 - a w3, a w2 - b w1)
                 rate += (b * w3 - c * w2, c * w1 - a * w3, a * w2 - b * w1)
-        rate += (lp.gamma_dot, lp.e_gamma_dot, *lp.v_hat)
+        rate += (gamma_dot, e_gamma_dot, *v_hat)
         return np.array(rate)
 
     # --- hooks ----------------------------------------------------------------------------------
@@ -520,7 +518,7 @@ class DecTracker(_Copies):
 
     def _gamma_message(self, t: float, z: np.ndarray) -> Outgoing:
         gamma = float(z[self._gamma])
-        rate = float(self.loop(t, z).gamma_dot)
+        rate = float(_Loop(*self.loop(t, z)).gamma_dot)
         self._sent_at, self._sent_gamma = t, gamma
         return Outgoing("coord", np.array([gamma, rate]), 128)
 
@@ -534,7 +532,7 @@ class DecTracker(_Copies):
     def sample(self, t, z):
         """The signals of spec 06 §7 "Logging" on the output grid."""
         d = self.dim
-        loops = [self.loop(tk, zk) for tk, zk in zip(t.tolist(), z.T, strict=True)]
+        loops = [_Loop(*self.loop(tk, zk)) for tk, zk in zip(t.tolist(), z.T, strict=True)]
         u = np.array([lp.u for lp in loops])
         v_c = np.array([lp.v_c for lp in loops])
         gamma_dot = np.array([lp.gamma_dot for lp in loops])
@@ -547,6 +545,7 @@ class DecTracker(_Copies):
         r = self.law.curve.position(gamma).T
         e_p = np.einsum("kji,kj->ki", rows, p - r - q) - self.law.epsilon
         e_gamma = gamma_dot - (self.omega_bar + v_c)
+        e_p_hat = np.einsum("kji,kj->ki", rows, p - r - q_hat) - self.law.epsilon
         columns = {
             "p": p,
             "q": q,
@@ -558,6 +557,7 @@ class DecTracker(_Copies):
             "u": u,
             "e": np.sqrt(np.sum(e_p**2, axis=1) + e_gamma**2),
             "e_p": np.linalg.norm(e_p, axis=1),
+            "e_p_hat": np.linalg.norm(e_p_hat, axis=1),
             "e_gamma": e_gamma,
             "xtilde": np.sqrt(np.sum((q_hat - q) ** 2 + (v_hat - v) ** 2, axis=1)),
             "qtilde": np.linalg.norm(q_hat - q, axis=1),
@@ -586,9 +586,14 @@ class DecTracker(_Copies):
         return {f"dekf_{name}": value for name, value in self.counts.items()}
 
 
-def _dot(x, y) -> float:
-    """x . y of two short sequences of floats."""
-    return sum(map(mul, x, y))
+def _dot2(x, y) -> float:
+    """x . y of two 2-sequences of floats."""
+    return x[0] * y[0] + x[1] * y[1]
+
+
+def _dot3(x, y) -> float:
+    """x . y of two 3-sequences of floats."""
+    return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
 
 
 def _sub3(p: float, r: float, q: float) -> float:

@@ -248,7 +248,7 @@ class _Dec:
     def __init__(self, full: bool) -> None:
         self.full = full
         self.error_metric = "xtilde_tail_mean" if full else "coord_err_tail"
-        self.message_metric = "broadcasts_dekf" if full else "broadcasts"
+        self.message_metric = "dekf_broadcasts" if full else "coord_broadcasts"
 
     def check(self, scenario) -> list[tuple[str, str]]:
         """Sizes, the graph (every tracker with an in-neighbour when several), the windows."""
@@ -376,19 +376,24 @@ class _Dec:
         """The metrics of the module docstring."""
         p, n = scenario.params, topology.n
         t, gamma = scalar_matrix(signals, "gamma", n)
-        out = _coordination_metrics(p, scenario.horizon, t, gamma, signals, n)
+        out = _coordination_metrics(p, scenario.horizon, t, gamma) if n > 1 else {}
+        _, rate = scalar_matrix(signals, "gamma_dot", n)
+        late = t >= p.report.rate_after - 1e-9
+        per = {"gamma_dot_dev_mean": np.mean(np.abs(rate[late] - p.curve.omega_bar), axis=0)}
         kinds = events.column("msg_kind").to_numpy(zero_copy_only=False)
         sent = events.column("kind").to_numpy(zero_copy_only=False) == "broadcast"
         out["coord_broadcasts"] = int(np.sum(sent & (kinds == "coord")))
-        if not self.full:
-            return out
-        per = _tracking_metrics(p, scenario.horizon, t, signals, records, n)
-        out.update({name: float(np.max(values)) for name, values in per.items()})
-        final = per["pos_cov_sqrt_lmax_final"]
-        out["pos_cov_sqrt_lmax_spread"] = float((final.max() - final.min()) / final.mean())
-        out["dekf_broadcasts"] = int(np.sum(sent & (kinds == "dekf")))
-        for name in ("dekf_late", "dekf_missing"):
-            out[name] = int(sum(rep[name] for rep in reports.values()))
+        if self.full:
+            per.update(_tracking_metrics(p, scenario.horizon, t, signals, records, n))
+            final = per["pos_cov_sqrt_lmax_final"]
+            out["pos_cov_sqrt_lmax_spread"] = float((final.max() - final.min()) / final.mean())
+            if n > 1:
+                out["tail_angle_dev_deg"] = _formation_deviation(p, scenario.horizon, t, signals, n)
+            out["dekf_broadcasts"] = int(np.sum(sent & (kinds == "dekf")))
+            for name in ("dekf_late", "dekf_missing"):
+                out[name] = int(sum(rep[name] for rep in reports.values()))
+        # The worst tracker: the largest value, the smallest for a lower end.
+        out.update({name: float(_worst(name, values)) for name, values in per.items()})
         out["agents"] = {
             str(i + 1): {name: float(values[i]) for name, values in per.items()} for i in range(n)
         }
@@ -401,6 +406,11 @@ class _Dec:
         return figures.draw(scenario, topology, events, signals, records, folder, self.full)
 
 
+def _worst(name: str, values: np.ndarray) -> float:
+    """The worst tracker's value of metric `name`: the minimum of a lower end, else the max."""
+    return values.min() if name.endswith("_min") else values.max()
+
+
 def _last_exceedance(t: np.ndarray, values: np.ndarray, threshold: float) -> float:
     """The first grid time from which `values` < `threshold` for good (0 if always)."""
     above = np.flatnonzero(values >= threshold)
@@ -410,31 +420,42 @@ def _last_exceedance(t: np.ndarray, values: np.ndarray, threshold: float) -> flo
     return float(t[k]) if k < t.size else float(t[-1])
 
 
-def _coordination_metrics(p: DecParams, horizon: float, t, gamma, signals, n) -> dict:
-    """Pairwise coordination error, its settling time and the path-speed deviation."""
-    r = p.report
+def _coordination_metrics(p: DecParams, horizon: float, t, gamma) -> dict:
+    """The pairwise coordination error max_ij |gamma_i - gamma_j| in the tail, and when it
+    settles below ``settle_coord``."""
     spread = gamma.max(axis=1) - gamma.min(axis=1)
-    tail = t >= horizon - r.tail - 1e-9
-    _, rate = scalar_matrix(signals, "gamma_dot", n)
-    late = t >= r.rate_after - 1e-9
+    tail = t >= horizon - p.report.tail - 1e-9
     return {
         "coord_err_tail": float(spread[tail].max()),
-        "coord_settle_time": _last_exceedance(t, spread, r.settle_coord),
-        "gamma_dot_dev_mean": float(
-            np.max(np.mean(np.abs(rate[late] - p.curve.omega_bar), axis=0))
-        ),
+        "coord_settle_time": _last_exceedance(t, spread, p.report.settle_coord),
     }
 
 
+def _formation_deviation(p: DecParams, horizon: float, t, signals, n) -> float:
+    """Max over the tail of |gap - 360/N| degrees, the gaps between neighbouring horizontal
+    bearings of the trackers seen from the target (Fig. 6.1: 120 degrees for N = 3)."""
+    tail = t >= horizon - p.report.tail - 1e-9
+    _, pos = signal_matrix(signals, "p", n)
+    _, q = signal_matrix(signals, "q", n)
+    rel = pos[tail][..., :2] - q[tail][..., :2]
+    bearing = np.sort(np.mod(np.arctan2(rel[..., 1], rel[..., 0]), 2 * np.pi), axis=1)
+    gaps = np.diff(np.concatenate([bearing, bearing[:, :1] + 2 * np.pi], axis=1), axis=1)
+    return float(np.degrees(np.abs(gaps - 2 * np.pi / n)).max())
+
+
 def _tracking_metrics(p: DecParams, horizon: float, t, signals, records, n) -> dict:
-    """Per-tracker estimation, pursuit, range, formation and covariance metrics, shape (N,)."""
+    """Per-tracker estimation, pursuit, range and covariance metrics, each shape (N,)."""
     r = p.report
     tail = t >= horizon - r.tail - 1e-9
     after = t >= r.after - 1e-9
     _, xt = scalar_matrix(signals, "xtilde", n)
     _, e = scalar_matrix(signals, "e", n)
     _, rng = scalar_matrix(signals, "range", n)
-    per = {
+    hooks = records.column("hook").to_numpy(zero_copy_only=False)
+    agents = records.column("agent").to_numpy()
+    sd = records.column("pos_sd_max").to_numpy()
+    fused = hooks == "late_tick"
+    return {
         "xtilde_tail_mean": xt[tail].mean(axis=0),
         "xtilde_max_after": xt[after].max(axis=0),
         "xtilde_settle_time": np.array(
@@ -443,21 +464,8 @@ def _tracking_metrics(p: DecParams, horizon: float, t, signals, records, n) -> d
         "e_tail_mean": e[tail].mean(axis=0),
         "range_tail_min": rng[after].min(axis=0),
         "range_tail_max": rng[after].max(axis=0),
+        "pos_cov_sqrt_lmax_final": np.array([sd[fused & (agents == i + 1)][-1] for i in range(n)]),
     }
-    if n > 1:
-        _, pos = signal_matrix(signals, "p", n)
-        _, q = signal_matrix(signals, "q", n)
-        rel = pos[tail][..., :2] - q[tail][..., :2]
-        bearing = np.sort(np.mod(np.arctan2(rel[..., 1], rel[..., 0]), 2 * np.pi), axis=1)
-        gaps = np.diff(np.concatenate([bearing, bearing[:, :1] + 2 * np.pi], axis=1), axis=1)
-        dev = np.degrees(np.abs(gaps - 2 * np.pi / n)).max(axis=0)
-        per["tail_angle_dev_deg"] = np.full(n, dev.max())
-    hooks = records.column("hook").to_numpy(zero_copy_only=False)
-    agents = records.column("agent").to_numpy()
-    sd = records.column("pos_sd_max").to_numpy()
-    fused = hooks == "late_tick"
-    per["pos_cov_sqrt_lmax_final"] = np.array([sd[fused & (agents == i + 1)][-1] for i in range(n)])
-    return per
 
 
 DEC = _Dec(full=True)

@@ -1,0 +1,361 @@
+"""Acceptance of Chapter 6 (spec 06 §10.2): scenarios S2D-1, S2D-3, S3D-1 and S3D-3 over seeds.
+
+Runs ``etcsim sweep`` over seeds 10 .. 19 (``--first-seed``, ``--seeds``) of
+``scenarios/dec_2d_1.yaml``, ``dec_2d_3.yaml``, ``dec_3d_1.yaml`` and ``dec_3d_3.yaml``, checks
+every §10.2 line of those four scenarios seed by seed, and prints per line the spec's target,
+the measured range over the seeds (min-max) and the number of seeds that meet it. A line passes
+when at least ceil(0.9 N) of N seeds meet it (9 of 10, as §10.2 says). The lines read the
+``dec`` metrics of each point's summary (windows from the scenarios' ``dec.report``):
+
+* S2D-1: "no divergence" is ``xtilde_max_after`` < 3 m, "tail mean" is ``xtilde_tail_mean``,
+  and the range line is ``range_tail_min`` >= 28.5 and ``range_tail_max`` <= 31.8. The
+  scenario's window (``after``) starts at 160 s, that of the spec's range line at 225 s: the
+  range is checked over the longer window, so the check is stricter than the spec's line.
+* S2D-3, S3D-1, S3D-3: one metric per line. A scalar metric is the maximum over the trackers,
+  the right side of an upper bound; the lower end of a range line is the minimum over the
+  trackers of their ``range_tail_min`` (per-tracker values in the summary's ``agents``).
+* Comparisons of the same seed: S2D-3's ``pos_cov_sqrt_lmax_final`` (largest over its trackers)
+  <= 0.7 times S2D-1's, and S3D-3's < S3D-1's (shown as ratios).
+* S3D-3 against S3D-1 on the medians over the seeds, one check each over all the seeds (not per
+  seed): of ``xtilde_tail_mean``, and of ||x-tilde(20 s)||, read from each point's
+  ``signals.parquet`` (column ``xtilde`` at t = 20 s, the largest over the trackers).
+
+``--scenarios`` runs a subset of the four; a comparison that needs a scenario left out is
+skipped, with a note. ``--quick`` runs 2 seeds (a smoke test; ``--seeds`` still wins).
+
+Usage::
+
+    python tools/acceptance/dec.py [--seeds 10] [--first-seed 10] [--workers 2]
+        [--out runs/acceptance_dec] [--scenarios dec_2d_1 ...] [--quick]
+
+Exit status 0 when every line checked passes, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import subprocess
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+
+ROOT = Path(__file__).resolve().parents[2]
+
+SCENARIOS = {"dec_2d_1": "S2D-1", "dec_2d_3": "S2D-3", "dec_3d_1": "S3D-1", "dec_3d_3": "S3D-3"}
+"""Shipped scenario file (without ``.yaml``) -> the spec's name."""
+
+T_EARLY = 20.0
+"""Time of the spec's median ||x-tilde(20 s)|| comparison, s."""
+
+
+@dataclass(frozen=True)
+class Point:
+    """One finished sweep point: seed, scalar metrics, ``agents`` entries by id, x-tilde(20 s)."""
+
+    seed: int
+    metrics: dict[str, float]
+    agents: dict[str, dict[str, float]]
+    xtilde_early: float
+
+
+@dataclass(frozen=True)
+class Line:
+    """One §10.2 line checked seed by seed.
+
+    `value` maps a seed's points by scenario name to the measured value (a tuple for a range
+    line), `holds` says whether a value meets the target, and `show` writes the values of all
+    seeds as the measured range.
+    """
+
+    label: str
+    quantity: str
+    target: str
+    needs: tuple[str, ...]
+    value: Callable[[dict[str, Point]], tuple[float, ...]]
+    holds: Callable[[tuple[float, ...]], bool]
+    show: Callable[[list[tuple[float, ...]]], str]
+
+
+@dataclass(frozen=True)
+class Median:
+    """One §10.2 comparison over all the seeds: median of `measure` in `better` < in `worse`."""
+
+    label: str
+    quantity: str
+    target: str
+    better: str
+    worse: str
+    measure: Callable[[Point], float]
+
+    @property
+    def needs(self) -> tuple[str, ...]:
+        return (self.better, self.worse)
+
+
+def _span(values: list[tuple[float, ...]]) -> str:
+    v = [x[0] for x in values]
+    return f"{min(v):.3g}-{max(v):.3g}"
+
+
+def _interval(values: list[tuple[float, ...]]) -> str:
+    return f"[{min(v[0] for v in values):.4g}, {max(v[1] for v in values):.4g}]"
+
+
+def _ratio_span(values: list[tuple[float, ...]]) -> str:
+    return f"ratio {_span(values)}"
+
+
+def at_most(
+    scenario: str, quantity: str, target: str, metric: str, bound: float, strict: bool = False
+) -> Line:
+    """Line ``metric <= bound`` (``<`` when `strict`) in `scenario`, per seed."""
+    return Line(
+        SCENARIOS[scenario],
+        quantity,
+        target,
+        (scenario,),
+        lambda runs: (runs[scenario].metrics[metric],),
+        (lambda v: v[0] < bound) if strict else (lambda v: v[0] <= bound),
+        _span,
+    )
+
+
+def within(scenario: str, quantity: str, lo: float, hi: float, label: str = "") -> Line:
+    """Line ||p_i - q|| within [lo, hi] in `scenario` for every tracker i, per seed."""
+
+    def value(runs: dict[str, Point]) -> tuple[float, ...]:
+        agents = runs[scenario].agents.values()
+        return (
+            min(a["range_tail_min"] for a in agents),
+            max(a["range_tail_max"] for a in agents),
+        )
+
+    return Line(
+        label or SCENARIOS[scenario],
+        quantity,
+        f"within [{lo:g}, {hi:g}] m",
+        (scenario,),
+        value,
+        lambda v: lo <= v[0] and v[1] <= hi,
+        _interval,
+    )
+
+
+def ratio(
+    scenario: str, base: str, quantity: str, target: str, bound: float, strict: bool = False
+) -> Line:
+    """Line: ``pos_cov_sqrt_lmax_final`` of `scenario` / that of `base`, same seed, <= bound."""
+    metric = "pos_cov_sqrt_lmax_final"
+    return Line(
+        f"{SCENARIOS[scenario]} vs {SCENARIOS[base]}",
+        quantity,
+        target,
+        (scenario, base),
+        lambda runs: (runs[scenario].metrics[metric] / runs[base].metrics[metric],),
+        (lambda v: v[0] < bound) if strict else (lambda v: v[0] <= bound),
+        _ratio_span,
+    )
+
+
+XT = "||x~||"
+XTI = "||x~_i||"
+COORD = "max_ij |gamma_i - gamma_j|"
+LINES: list[Line | Median] = [
+    at_most(
+        "dec_2d_1",
+        f"no divergence: {XT} < 3 m for t >= 160 s",
+        "holds",
+        "xtilde_max_after",
+        3.0,
+        strict=True,
+    ),
+    at_most("dec_2d_1", f"tail mean {XT}", "<= 1.2 m", "xtilde_tail_mean", 1.2),
+    within("dec_2d_1", "||p - q|| for t >= 160 s (spec: 225 s)", 28.5, 31.8),
+    at_most(
+        "dec_2d_3", f"time after which {XTI} < 3 m for good", "<= 30 s", "xtilde_settle_time", 30.0
+    ),
+    at_most("dec_2d_3", f"tail mean {XTI}", "<= 0.6 m", "xtilde_tail_mean", 0.6),
+    at_most("dec_2d_3", f"max {XTI} for t >= 225 s", "<= 1.3 m", "xtilde_max_after", 1.3),
+    at_most("dec_2d_3", "tail mean ||e_i||", "<= 0.7", "e_tail_mean", 0.7),
+    within("dec_2d_3", "||p_i - q|| for t >= 225 s", 28.8, 31.2),
+    at_most("dec_2d_3", f"{COORD} < 0.2 rad from", "<= 30 s", "coord_settle_time", 30.0),
+    at_most("dec_2d_3", f"tail {COORD}", "<= 0.03 rad", "coord_err_tail", 0.03),
+    at_most(
+        "dec_2d_3",
+        "mean |gamma'_i - omega_bar| for t >= 100 s",
+        "<= 0.005 rad/s",
+        "gamma_dot_dev_mean",
+        0.005,
+    ),
+    at_most(
+        "dec_2d_3",
+        "tail angles between p_i - q and p_j - q, from 120 deg",
+        "<= 6 deg",
+        "tail_angle_dev_deg",
+        6.0,
+    ),
+    at_most(
+        "dec_2d_3",
+        "final sqrt(lmax) of position P_i: (max - min) / mean",
+        "<= 0.05",
+        "pos_cov_sqrt_lmax_spread",
+        0.05,
+    ),
+    ratio("dec_2d_3", "dec_2d_1", "final sqrt(lmax) of position P_i, N=3 / N=1", "<= 0.7", 0.7),
+    at_most("dec_3d_1", f"tail mean {XT}", "<= 3.0", "xtilde_tail_mean", 3.0),
+    at_most(
+        "dec_3d_1", f"{XT} < 8 for all t >= 100 s", "holds", "xtilde_max_after", 8.0, strict=True
+    ),
+    within("dec_3d_1", "||p - q|| for t >= 100 s", 78.0, 98.0),
+    within("dec_3d_3", "||p_i - q|| for t >= 100 s", 78.0, 98.0),
+    at_most("dec_3d_3", f"tail mean {XTI}", "<= 2.5", "xtilde_tail_mean", 2.5),
+    at_most("dec_3d_3", f"max {XTI} for t >= 100 s", "<= 6", "xtilde_max_after", 6.0),
+    at_most("dec_3d_3", "coordination < 0.2 rad from", "<= 25 s", "coord_settle_time", 25.0),
+    at_most("dec_3d_3", "tail pairwise coordination error", "<= 0.04 rad", "coord_err_tail", 0.04),
+    Median(
+        "S3D-3 vs S3D-1",
+        f"median over seeds of tail mean {XT}",
+        "N=3 < N=1",
+        "dec_3d_3",
+        "dec_3d_1",
+        lambda p: p.metrics["xtilde_tail_mean"],
+    ),
+    Median(
+        "S3D-3 vs S3D-1",
+        f"median over seeds of {XT}(20 s)",
+        "N=3 < N=1",
+        "dec_3d_3",
+        "dec_3d_1",
+        lambda p: p.xtilde_early,
+    ),
+    ratio(
+        "dec_3d_3",
+        "dec_3d_1",
+        "final sqrt(lmax) of position P_i, N=3 / N=1",
+        "< 1 (N=3 < N=1)",
+        1.0,
+        strict=True,
+    ),
+    at_most(
+        "dec_3d_3",
+        "final sqrt(lmax) of position P_i: (max - min) / mean",
+        "<= 0.10",
+        "pos_cov_sqrt_lmax_spread",
+        0.10,
+    ),
+]
+
+
+def sweep(name: str, seeds: list[int], workers: int, out: Path) -> dict[int, Point]:
+    """Run the scenario over `seeds` with ``etcsim sweep``; its points by seed."""
+    folder = out / name
+    command = [
+        sys.executable,
+        "-m",
+        "etcsim",
+        "sweep",
+        str(ROOT / "scenarios" / f"{name}.yaml"),
+        "--seeds",
+        f"range({seeds[0]}, {seeds[-1] + 1})",  # a lone integer would be a count of seeds
+        "--workers",
+        str(workers),
+        "--out",
+        str(folder),
+    ]
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    table = pq.read_table(folder / "summary.parquet", columns=["point", "seed"]).to_pylist()
+    found = [row["seed"] for row in table]
+    if found != seeds:
+        raise RuntimeError(f"{folder}: expected the points of seeds {seeds}, found {found}")
+    return {row["seed"]: read_point(folder / "points" / row["point"], row["seed"]) for row in table}
+
+
+def read_point(folder: Path, seed: int) -> Point:
+    """The metrics of the run folder `folder` and its largest ||x-tilde|| at `T_EARLY`."""
+    summary = json.loads((folder / "summary.json").read_text())
+    signals = pq.read_table(folder / "signals.parquet", columns=["t", "xtilde"])
+    t = signals.column("t").to_numpy()
+    early = signals.column("xtilde").to_numpy()[np.abs(t - T_EARLY) < 1e-6]
+    xtilde_early = float(early.max()) if early.size else math.nan
+    return Point(seed, summary["metrics"], summary["agents"], xtilde_early)
+
+
+def check(lines: list[Line | Median], points: dict[str, dict[int, Point]]) -> list[str]:
+    """Print one row per line (skipping those that need a scenario not run); the failures."""
+    seeds = sorted(set.intersection(*(set(p) for p in points.values())))
+    need = math.ceil(0.9 * len(seeds))
+    print(f"\nspec 06 §10.2, seeds {', '.join(map(str, seeds))}: a line passes on >= {need} seeds")
+    print(f"  {'scenario':<15} {'quantity':<54} {'target':<22} {'measured':<20} {'pass':>5}")
+    failures, notes, absent = [], [], 0
+    for line in lines:
+        missing = [SCENARIOS[name] for name in line.needs if name not in points]
+        if len(missing) == len(line.needs):
+            absent += 1
+            continue
+        if missing:
+            notes.append(f"{line.label}: {line.quantity} (needs {', '.join(missing)})")
+            continue
+        if isinstance(line, Median):
+            a = statistics.median(line.measure(points[line.better][s]) for s in seeds)
+            b = statistics.median(line.measure(points[line.worse][s]) for s in seeds)
+            measured, ok, count = f"{a:.3g} vs {b:.3g}", a < b, "1/1" if a < b else "0/1"
+            bad = [] if ok else [f"medians {a:.3g} vs {b:.3g}"]
+        else:
+            values = [line.value({name: points[name][s] for name in line.needs}) for s in seeds]
+            bad = [
+                f"seed {s}: {', '.join(f'{x:.4g}' for x in v)}"
+                for s, v in zip(seeds, values, strict=True)
+                if not line.holds(v)
+            ]
+            ok = len(seeds) - len(bad) >= need
+            measured, count = line.show(values), f"{len(seeds) - len(bad)}/{len(seeds)}"
+        print(
+            f"  {line.label:<15} {line.quantity:<54} {line.target:<22} {measured:<20} "
+            f"{count:>5}{'' if ok else '  FAIL'}"
+        )
+        if not ok:
+            failures.append(f"{line.label}: {line.quantity} {line.target}: {'; '.join(bad)}")
+    if absent:
+        print(f"  skipped {absent} lines of the scenarios not run")
+    for note in notes:
+        print(f"  skipped {note}")
+    return failures
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, help="number of seeds (default 10, 2 with --quick)")
+    parser.add_argument("--first-seed", type=int, default=10, help="first seed (default 10)")
+    parser.add_argument("--workers", type=int, default=2, help="sweep worker processes")
+    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "acceptance_dec")
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        choices=SCENARIOS,
+        default=list(SCENARIOS),
+        help="a subset of the four scenarios (comparisons needing another are skipped)",
+    )
+    parser.add_argument("--quick", action="store_true", help="2 seeds: a smoke test")
+    args = parser.parse_args(argv)
+    count = args.seeds if args.seeds is not None else 2 if args.quick else 10
+    if count < 1:
+        parser.error(f"--seeds must be at least 1, found {count}")
+    seeds = list(range(args.first_seed, args.first_seed + count))
+    points = {name: sweep(name, seeds, args.workers, args.out) for name in args.scenarios}
+    failures = check(LINES, points)
+    print()
+    for line in failures:
+        print(f"FAIL {line}")
+    print("all lines pass" if not failures else f"{len(failures)} lines failed")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
