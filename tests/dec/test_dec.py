@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from etcsim import cli
-from etcsim.analysis.metrics import signal_matrix
+from etcsim.analysis.metrics import scalar_matrix, signal_matrix
 from etcsim.errors import FilterDivergence
 from etcsim.runner import simulate as run
 from tests.conftest import SCENARIOS, scenario
@@ -93,7 +93,7 @@ def test_counts_include_the_initial_broadcasts(runs):
     assert (m["dekf_broadcasts"], m["coord_broadcasts"]) == (3 * 226, 3 * 4501)
     assert (totals["broadcasts_dekf"], totals["broadcasts_coord"]) == (3 * 226, 3 * 4501)
     assert summary["agents"]["2"]["broadcasts_dekf"] == 226
-    assert (m["dekf_late"], m["dekf_missing"]) == (0, 0)
+    assert (m["dekf_late"], m["dekf_missing"], totals["stale"]) == (0, 0, 0)
     lone = runs[("dec_2d_1", SEEDS[0])].summary
     assert lone["totals"]["broadcasts"] == 0 and lone["metrics"]["dekf_broadcasts"] == 0
 
@@ -134,10 +134,53 @@ def test_the_3d_attitude_stays_a_rotation(runs):
     assert np.abs(np.linalg.det(R) - 1).max() < 1e-5
 
 
+SHORT = ["horizon=40", "dec.report.tail=20", "dec.report.after=0", "dec.report.rate_after=0"]
+
+
+def _fused(result):
+    records = result.records
+    rows = records.filter(records.column("hook").to_numpy(zero_copy_only=False) == "late_tick")
+    return rows.column("fused").to_numpy()
+
+
+def test_lost_pairs_are_missing_at_the_deadline_and_the_weights_renormalised():
+    """30 % Bernoulli loss: each lost pair is missing at its epoch's deadline, where the tracker
+    fuses its own pair with weight 1 (the pi weights renormalised over the pairs present)."""
+    result = run(scenario("dec_2d_3", *SHORT, "channel.loss={model: bernoulli, p: 0.3}"))
+    m, totals = result.summary["metrics"], result.summary["totals"]
+    fused = _fused(result)
+    lost = int(
+        np.sum(
+            result.events.column("msg_kind").to_numpy(zero_copy_only=False)[
+                result.events.column("kind").to_numpy(zero_copy_only=False) == "drop"
+            ]
+            == "dekf"
+        )
+    )
+    assert lost > 0 and m["dekf_missing"] == lost and m["dekf_late"] == 0
+    assert np.sum(fused == 1) == lost and set(fused.tolist()) == {1.0, 2.0}
+    assert totals["drops"] > 0 and m["xtilde_tail_mean"] < 5.0
+
+
+def test_pairs_after_their_deadline_are_late_and_dropped():
+    """A 0.5 s delay with tau_f = 0.2 s: every neighbour's pair arrives after the deadline of its
+    epoch (late, not fused); with tau_f = 0.6 s every one is in time."""
+    delayed = ["channel.delay={model: constant, value: 0.5}"]
+    late = run(scenario("dec_2d_3", *SHORT, *delayed, "dec.fusion_delay=0.2"))
+    # Epochs 0..19 are fused (t_20 + 0.2 s is after the horizon), each without its neighbour's
+    # pair, which arrives 0.3 s after the deadline; epoch 20's arrives after the horizon.
+    m = late.summary["metrics"]
+    assert (m["dekf_late"], m["dekf_missing"]) == (3 * 20, 3 * 20)
+    assert set(_fused(late).tolist()) == {1.0}
+    on_time = run(scenario("dec_2d_3", *SHORT, *delayed, "dec.fusion_delay=0.6"))
+    m = on_time.summary["metrics"]
+    assert (m["dekf_late"], m["dekf_missing"]) == (0, 0)
+    assert set(_fused(on_time).tolist()) == {2.0}
+
+
 def test_seeds_reproduce_and_differ():
-    short = ["horizon=20", "dec.report.tail=10", "dec.report.after=0", "dec.report.rate_after=0"]
-    a, b = (run(scenario("dec_2d_3", *short, seed=3)) for _ in range(2))
-    c = run(scenario("dec_2d_3", *short, seed=4))
+    a, b = (run(scenario("dec_2d_3", *SHORT, "horizon=20", seed=3)) for _ in range(2))
+    c = run(scenario("dec_2d_3", *SHORT, "horizon=20", seed=4))
     assert a.signals.equals(b.signals) and not a.signals.equals(c.signals)
     assert a.records.column_names == b.records.column_names
     for name in a.records.column_names:  # NaN where a record lacks a value: equal as arrays
@@ -197,3 +240,15 @@ def test_bad_input_is_one_line_exit_2(capsys, override, key, expected):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert err.startswith(f"error: {path}: {key}: ") and expected in err
+
+
+def test_periodic_coord_messages_approach_the_oracle_network():
+    """dec_coordination with coord messages every 0.1 s through the channel: the disagreement
+    decays as the oracle's e^(-0.3 t) to within 2 % over 30 s, and one message per tracker goes
+    out at t = 0 and every 0.1 s."""
+    short = ["horizon=30", "dec.report.tail=10", "dec.report.after=0", "dec.report.rate_after=0"]
+    result = run(scenario("dec_coordination_2d", *short, "dec.coordination.mode=periodic"))
+    t, gamma = scalar_matrix(result.signals, "gamma", 3)
+    xi = np.linalg.norm(gamma - gamma.mean(axis=1, keepdims=True), axis=1)
+    np.testing.assert_allclose(xi / (np.exp(-0.3 * t) * xi[0]), 1.0, rtol=0.02)
+    assert result.summary["metrics"]["coord_broadcasts"] == 3 * 301
