@@ -64,6 +64,7 @@ _BUILTIN_PLACES = {
     "ranging": ("etcsim.observability.mechanism", "RANGING"),
     "dec": ("etcsim.dec.mechanism", "DEC"),
     "dec_coordination": ("etcsim.dec.mechanism", "DEC_COORDINATION"),
+    "slap": ("etcsim.slap.mechanism", "SLAP"),
 }
 
 

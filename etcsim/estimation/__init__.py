@@ -3,9 +3,32 @@
 `gaussian` holds `Estimate`, the information form and the KL divergence; `kalman` the filter base
 with its model hooks; `motion` the kinematic transitions and the three process-noise conventions;
 `ranges` the range, its Jacobians and the squared-range signals; `trajectories` the exogenous
-paths.
+paths; `fim` the Bayesian FIM of ranges, its bounds and ideal geometries (spec 05 §3-§4);
+`range_array` the EKF of one target ranged by several trackers (spec 05 §5.2); `covariances`
+the covariances of scenario files.
 """
 
+from etcsim.estimation.fim import (
+    GeometryResidual,
+    InformationBound,
+    attains_bound_a,
+    attains_bound_b,
+    bound_a,
+    bound_b,
+    depth_ratio,
+    direction_cosines,
+    fim_a,
+    fim_b,
+    fim_closed_a,
+    fim_closed_b,
+    fim_step_linear,
+    geometry_residual_a,
+    geometry_residual_b,
+    horizontal_radius,
+    joint_log_det,
+    measurement_lags,
+    omega,
+)
 from etcsim.estimation.gaussian import (
     Estimate,
     Information,
@@ -22,6 +45,7 @@ from etcsim.estimation.motion import (
     transition,
     white_noise_acceleration,
 )
+from etcsim.estimation.range_array import RangeArrayEKF
 from etcsim.estimation.ranges import (
     range_difference_signal,
     range_jacobian,
@@ -44,6 +68,26 @@ from etcsim.estimation.trajectories import (
 )
 
 __all__ = [
+    "GeometryResidual",
+    "InformationBound",
+    "attains_bound_a",
+    "attains_bound_b",
+    "bound_a",
+    "bound_b",
+    "depth_ratio",
+    "direction_cosines",
+    "fim_a",
+    "fim_b",
+    "fim_closed_a",
+    "fim_closed_b",
+    "fim_step_linear",
+    "geometry_residual_a",
+    "geometry_residual_b",
+    "horizontal_radius",
+    "joint_log_det",
+    "measurement_lags",
+    "omega",
+    "RangeArrayEKF",
     "EXAMPLE1_TARGET",
     "EXAMPLE1_TRACKER",
     "EXAMPLE2_BEACON",
