@@ -358,6 +358,7 @@ def run_planned_sweep(
         "model": model,
         "source": file,
         "keys": [*axes["grid"], *axes["zip"]],
+        "zipped": list(axes["zip"]),
         "seeds": seeds,
         "root_seed": root,
         "error_metric": mechanism.error_metric,

@@ -38,12 +38,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from etcsim.dec.dekf import fuse, local_correction, predict_information
+from etcsim.dec.dekf import DekfNode, DekfSettings
 from etcsim.dec.kinematics import reorthonormalise
 from etcsim.dec.st_curves import StCurve
 from etcsim.engine.behaviour import LtiDynamics, Outgoing, Reset, TickGrid, Trigger
 from etcsim.errors import FilterDivergence
-from etcsim.estimation.gaussian import Estimate, Information, from_information, to_information
+from etcsim.estimation.gaussian import Estimate, Information
 from etcsim.estimation.trajectories import Trajectory
 
 __all__ = [
@@ -51,7 +51,6 @@ __all__ = [
     "CoordinationTracker",
     "Coordination",
     "DecTracker",
-    "Dekf",
     "TrackingLaw",
     "pack_information",
     "unpack_information",
@@ -135,40 +134,6 @@ class Coordination:
     monitoring: object
 
 
-@dataclass(frozen=True)
-class Dekf:
-    """The distributed EKF's constants (spec 06 §5).
-
-    Attributes
-    ----------
-    period : float
-        T_s, the epoch length and range period, s.
-    transition : ndarray, shape (n, n)
-        F(T_s).
-    noise : ndarray, shape (n, n)
-        Q over one epoch, its M sub-steps summed (spec 06 §5.2).
-    v : float
-        V, the assumed inverse range variance, 1/m^2.
-    pi_self : float
-        pi^[i,i]; the in-neighbours share 1 - pi_self equally.
-    fusion_delay : float
-        tau_f in [0, T_s).
-    range_std : float
-        Standard deviation of the range noise, m.
-    depth_offset : float
-        Known vertical offset h_z (Remark 6.3), m.
-    """
-
-    period: float
-    transition: np.ndarray
-    noise: np.ndarray
-    v: float
-    pi_self: float
-    fusion_delay: float
-    range_std: float
-    depth_offset: float
-
-
 def pack_information(epoch: int, pair: Information) -> np.ndarray:
     """The payload of a ``dekf`` message: [k, z-tilde, upper triangle of Omega-tilde]."""
     rows, cols = np.triu_indices(pair.vector.size)
@@ -214,6 +179,21 @@ class _Copies:
         self._coord_grid = (
             TickGrid(coordination.period) if coordination.mode == "periodic" else None
         )
+        # The sender's broadcast estimator gamma-hat (6.73): its last broadcast, reset by each.
+        self._sent_at, self._sent_gamma = 0.0, float(gamma0)
+        self.triggers = ()
+        if coordination.mode == "etc":
+            mon = coordination.monitoring
+            period = mon.Ts if mon.mode == "sampled" else None
+            self.triggers = (
+                Trigger(
+                    "gamma_error",
+                    self._gamma_error,
+                    mode=mon.mode,
+                    period=period,
+                    scale=coordination.threshold,
+                ),
+            )
 
     def correction_speed(self, t: float, gamma: float) -> float:
         """v_c = -k_c sum_j (gamma - g_j(t)) ((6.44), (6.70)) at one instant."""
@@ -249,6 +229,31 @@ class _Copies:
     def _coord_tick(self, after: float) -> float:
         return self._coord_grid.next(after) if self._coord_grid is not None else math.inf
 
+    def gamma_tilde(self, t, gamma):
+        """gamma-tilde = gamma - gamma-hat(t) (6.72), gamma-hat = gamma(t_n) + bar-omega (t - t_n)
+        the sender's broadcast estimator (6.73)."""
+        return gamma - (
+            self._sent_gamma + self.omega_bar * (np.asarray(t, dtype=float) - self._sent_at)
+        )
+
+    def _gamma_error(self, t, z):
+        """The trigger (6.75): |gamma-tilde| - h(t)."""
+        return np.abs(self.gamma_tilde(t, z[self._gamma])) - self.coordination.threshold(t)
+
+    def _tilde_record(self, t: float, z: np.ndarray) -> dict[str, float]:
+        tilde = float(self.gamma_tilde(t, z[self._gamma]))
+        return {
+            "gamma_tilde": tilde,
+            "gamma_err": abs(tilde),
+            "h": float(self.coordination.threshold(t)),
+        }
+
+    def _tilde_columns(self, t, z) -> dict[str, np.ndarray]:
+        """gamma-tilde, |gamma-tilde| and h on the output grid (event-triggered coordination)."""
+        tilde = self.gamma_tilde(t, z[self._gamma])
+        h = np.broadcast_to(self.coordination.threshold(t), np.shape(t))
+        return {"gamma_tilde": tilde, "gamma_err": np.abs(tilde), "h": h}
+
 
 class DecTracker(_Copies):
     """One tracker of spec 06: S-T curve tracking, coordination and its DEKF node.
@@ -259,7 +264,7 @@ class DecTracker(_Copies):
         0-based id.
     law : TrackingLaw
     coordination : Coordination
-    dekf : Dekf
+    dekf : DekfSettings
     neighbours : array_like of int
         In-neighbours (0-based), whose ``dekf`` and ``coord`` messages it fuses.
     send : bool
@@ -284,7 +289,7 @@ class DecTracker(_Copies):
         agent: int,
         law: TrackingLaw,
         coordination: Coordination,
-        dekf: Dekf,
+        dekf: DekfSettings,
         neighbours,
         send: bool,
         pose,
@@ -312,26 +317,9 @@ class DecTracker(_Copies):
         if law.law == "II":
             z0[self._e_gamma] = -(self.omega_bar + self.correction_speed(0.0, gamma0))
         self.z0 = z0
-        self.prior = to_information(prior)
+        self.node = DekfNode(agent, neighbours, prior, dekf, d)
         self.ticks = TickGrid(dekf.period)
         self.late_ticks = TickGrid(dekf.period, offset=dekf.fusion_delay)
-        self._pairs: dict[int, dict[int, Information]] = {}
-        self._fused_epoch = -1
-        self.counts = {"late": 0, "missing": 0, "epochs": 0}
-        self._sent_at, self._sent_gamma = 0.0, gamma0
-        self.triggers = ()
-        if coordination.mode == "etc":
-            mon = coordination.monitoring
-            period = mon.Ts if mon.mode == "sampled" else None
-            self.triggers = (
-                Trigger(
-                    "gamma_error",
-                    self._gamma_error,
-                    mode=mon.mode,
-                    period=period,
-                    scale=coordination.threshold,
-                ),
-            )
 
     # --- the closed loop ----------------------------------------------------------------------
 
@@ -425,22 +413,10 @@ class DecTracker(_Copies):
         z = self._tidy(z)
         dekf = self.dekf
         k = int(round((t - dekf.fusion_delay) / dekf.period))
-        pairs = self._pairs.pop(k, {})
-        own = pairs.pop(self.agent)
-        self.counts["missing"] += len(self.neighbours) - len(pairs)
-        others = [pairs[j] for j in self.neighbours if j in pairs]
-        share = (1.0 - dekf.pi_self) / max(len(self.neighbours), 1)
-        weights = np.array([dekf.pi_self] + [share] * len(others))
-        if not others:
-            weights = np.ones(1)
         try:
-            fused = fuse([own, *others], weights / weights.sum())
-            estimate = from_information(fused)
-            self.prior = predict_information(fused, dekf.transition, dekf.noise, dekf.period)
+            estimate, others = self.node.fuse(k)
         except ValueError as exc:
             raise FilterDivergence(self.agent + 1, t, f"dekf epoch {k}", str(exc)) from None
-        self._fused_epoch = k
-        self.counts["epochs"] += 1
         d = self.dim
         x_hat, cov = estimate.mean, estimate.cov
         z = z.copy()
@@ -451,7 +427,7 @@ class DecTracker(_Copies):
         )
         record = {
             "epoch": float(k),
-            "fused": float(1 + len(others)),
+            "fused": float(1 + others),
             "x_hat": x_hat,
             "xtilde": float(np.linalg.norm(x_hat - truth)),
             "pos_sd_max": float(np.sqrt(np.linalg.eigvalsh(cov[:d, :d])[-1])),
@@ -464,10 +440,7 @@ class DecTracker(_Copies):
         z = self._tidy(z)
         if msg.kind == "dekf":
             k, pair = unpack_information(msg.payload, self.n, self.dekf.period)
-            if k <= self._fused_epoch:
-                self.counts["late"] += 1
-            else:
-                self._pairs.setdefault(k, {})[msg.src] = pair
+            self.node.receive(msg.src, k, pair)
             return Reset(z)
         before = self.correction_speed(t, z[self._gamma])
         if self._receive_gamma(t, msg) and self.law.law == "II":
@@ -476,13 +449,10 @@ class DecTracker(_Copies):
         return Reset(z)
 
     def on_trigger(self, t: float, z: np.ndarray, name: str) -> Reset:
-        """(6.75): broadcast gamma and reset gamma-hat; records |gamma-tilde| and h(t)."""
-        err = float(abs(self._gamma_error(t, z) + self.coordination.threshold(t)))
-        return Reset(
-            z,
-            (self._gamma_message(t, z),),
-            {"gamma_err": err, "h": float(self.coordination.threshold(t))},
-        )
+        """(6.75): broadcast gamma and reset gamma-hat; records gamma-tilde, its size and h(t)
+        just before the reset (the top of each saw-tooth)."""
+        record = self._tilde_record(t, z)
+        return Reset(z, (self._gamma_message(t, z),), record)
 
     # --- pieces -----------------------------------------------------------------------------
 
@@ -504,28 +474,21 @@ class DecTracker(_Copies):
         y = float(np.sqrt(diff @ diff + dekf.depth_offset**2)) + dekf.range_std * float(
             self.rng.standard_normal()
         )
-        prior = Information(k * dekf.period, self.prior.vector, self.prior.matrix)
         try:
-            corrected = local_correction(prior, y, p, dekf.v, d, dekf.depth_offset)
+            pair, record = self.node.correct(k, y, p)
         except ValueError as exc:
             raise FilterDivergence(self.agent + 1, t, f"dekf epoch {k}", str(exc)) from None
-        self._pairs.setdefault(k, {})[self.agent] = corrected
         outbox = ()
-        if self.send:
-            payload = pack_information(k, corrected)
+        if self.send and pair is not None:
+            payload = pack_information(k, pair)
             outbox = (Outgoing("dekf", payload, 64 * payload.size),)
-        return {"epoch": float(k), "range": y}, outbox
+        return record, outbox
 
     def _gamma_message(self, t: float, z: np.ndarray) -> Outgoing:
         gamma = float(z[self._gamma])
         rate = float(_Loop(*self.loop(t, z)).gamma_dot)
         self._sent_at, self._sent_gamma = t, gamma
         return Outgoing("coord", np.array([gamma, rate]), 128)
-
-    def _gamma_error(self, t, z):
-        """|gamma - gamma-hat(t)| - h(t), gamma-hat = gamma(t_n) + bar-omega (t - t_n) (6.73)."""
-        hat = self._sent_gamma + self.omega_bar * (np.asarray(t, dtype=float) - self._sent_at)
-        return np.abs(z[self._gamma] - hat) - self.coordination.threshold(t)
 
     # --- outputs ------------------------------------------------------------------------------
 
@@ -571,9 +534,7 @@ class DecTracker(_Copies):
         else:
             columns["R"] = z[3:12].T
         if self.coordination.mode == "etc":
-            h = np.broadcast_to(self.coordination.threshold(t), np.shape(t))
-            columns["gamma_err"] = self._gamma_error(t, z) + h
-            columns["h"] = h
+            columns.update(self._tilde_columns(t, z))
         return {self.agent: columns}
 
     def position(self, z):
@@ -583,7 +544,7 @@ class DecTracker(_Copies):
     def report(self) -> dict:
         """DEKF pairs that arrived after their epoch's deadline, pairs missing at a deadline,
         epochs fused."""
-        return {f"dekf_{name}": value for name, value in self.counts.items()}
+        return {f"dekf_{name}": value for name, value in self.node.counts.items()}
 
 
 def _dot2(x, y) -> float:
@@ -611,22 +572,9 @@ class CoordinationTracker(_Copies):
     def __init__(self, agent: int, omega_bar: float, gamma0: float, neighbours, coordination):
         self.agent, self.omega_bar = agent, omega_bar
         self._setup_copies(neighbours, gamma0, coordination)
-        self._sent_at, self._sent_gamma = 0.0, gamma0
+        self._gamma = 0
         self.z0 = np.concatenate([[gamma0], self._value])
-        self.triggers = ()
         self._build()
-        if coordination.mode == "etc":
-            mon = coordination.monitoring
-            period = mon.Ts if mon.mode == "sampled" else None
-            self.triggers = (
-                Trigger(
-                    "gamma_error",
-                    self._gamma_error,
-                    mode=mon.mode,
-                    period=period,
-                    scale=coordination.threshold,
-                ),
-            )
 
     def _build(self) -> None:
         k = len(self.neighbours)
@@ -663,13 +611,8 @@ class CoordinationTracker(_Copies):
 
     def on_trigger(self, t, z, name) -> Reset:
         """(6.75): broadcast and reset gamma-hat."""
-        err = float(abs(self._gamma_error(t, z) + self.coordination.threshold(t)))
-        reset = Reset(
-            z,
-            (self._message(t, z),),
-            {"gamma_err": err, "h": float(self.coordination.threshold(t))},
-        )
-        return reset
+        record = self._tilde_record(t, z)
+        return Reset(z, (self._message(t, z),), record)
 
     def on_message(self, t, z, msg) -> Reset:
         """The copy of the sender: its value now, and its rate."""
@@ -681,18 +624,12 @@ class CoordinationTracker(_Copies):
         self._build()
         return Reset(z)
 
-    def _gamma_error(self, t, z):
-        hat = self._sent_gamma + self.omega_bar * (np.asarray(t, dtype=float) - self._sent_at)
-        return np.abs(z[0] - hat) - self.coordination.threshold(t)
-
     def sample(self, t, z):
         """gamma, gamma' and v_c (and the trigger's error and threshold)."""
         rate = self._lti.matrix[0] @ z + self.omega_bar
         columns = {"gamma": z[0], "gamma_dot": rate, "v_c": rate - self.omega_bar}
         if self.coordination.mode == "etc":
-            h = np.broadcast_to(self.coordination.threshold(t), np.shape(t))
-            columns["gamma_err"] = self._gamma_error(t, z) + h
-            columns["h"] = h
+            columns.update(self._tilde_columns(t, z))
         return {self.agent: columns}
 
     def position(self, z):

@@ -14,8 +14,9 @@ Model ``dec`` writes
 
 Model ``dec_coordination`` writes ``path_parameters.png`` alone. With
 ``dec.coordination.mode: etc`` both also write ``gamma_errors.png`` (Fig. 6.17b / 6.21b:
-|gamma-tilde| and +-h per tracker) and one broadcast raster per message kind,
-``broadcasts_<kind>.png`` (Figs. 6.17a / 6.21a for ``coord``, 6.18a / 6.22a for ``dekf``).
+gamma-tilde and +-h per tracker); with ``dec.dekf.mode: etc`` model ``dec`` writes ``kld.png``
+(Fig. 6.18b / 6.22b: delta_k against g per epoch); with either, one broadcast raster per message
+kind, ``broadcasts_<kind>.png`` (Figs. 6.17a / 6.21a for ``coord``, 6.18a / 6.22a for ``dekf``).
 """
 
 from __future__ import annotations
@@ -37,8 +38,20 @@ _CHI2_95 = {2: 5.991, 3: 7.815}
 _THESIS = {
     (2, False): {"trajectories": "6.8", "errors": "6.9", "gammas": "6.10"},
     (3, False): {"trajectories": "6.11", "errors": "6.12", "gammas": "6.13"},
-    (2, True): {"trajectories": "6.15a", "errors": "6.15b", "gammas": "6.16", "gamma_err": "6.17b"},
-    (3, True): {"trajectories": "6.19a", "errors": "6.19b", "gammas": "6.20", "gamma_err": "6.21b"},
+    (2, True): {
+        "trajectories": "6.15a",
+        "errors": "6.15b",
+        "gammas": "6.16",
+        "gamma_err": "6.17b",
+        "kld": "6.18b",
+    },
+    (3, True): {
+        "trajectories": "6.19a",
+        "errors": "6.19b",
+        "gammas": "6.20",
+        "gamma_err": "6.21b",
+        "kld": "6.22b",
+    },
 }
 """Thesis figure numbers by (dimension, event-triggered coordination)."""
 
@@ -150,16 +163,13 @@ def _path_parameters(signals, n: int, omega_bar: float, path: Path, fig_no: str)
 
 
 def _gamma_errors(signals, records, n: int, path: Path, fig_no: str) -> Path:
-    """Fig. 6.17b / 6.21b: |gamma-tilde| of trigger (6.75) against +-h, one panel per tracker.
-
-    The run logs the absolute error, so the curve stays in [0, h]; the value just before each
-    broadcast is inserted (`saw_tooth`) where the records carry it.
-    """
+    """Fig. 6.17b / 6.21b: gamma-tilde of trigger (6.75) against +-h, one panel per tracker,
+    with the value just before each broadcast inserted (`saw_tooth`): every tooth touches h."""
     fig, axes = plt.subplots(n, 1, figsize=(7, 1.3 * n + 0.9), sharex=True, squeeze=False)
     t, h = scalar_matrix(signals, "h", n)
     for i, ax in enumerate(axes[:, 0]):
         ax.plot(
-            *saw_tooth(signals, records, i + 1, "gamma_err"), linewidth=0.8, label="|gamma_tilde|"
+            *saw_tooth(signals, records, i + 1, "gamma_tilde"), linewidth=0.8, label="gamma_tilde"
         )
         ax.plot(t, h[:, i], "--", color="black", linewidth=0.8, label="+-h")
         ax.plot(t, -h[:, i], "--", color="black", linewidth=0.8)
@@ -168,6 +178,30 @@ def _gamma_errors(signals, records, n: int, path: Path, fig_no: str) -> Path:
     axes[0, 0].legend(fontsize="x-small")
     axes[0, 0].set_title(f"Coordination error against its threshold (Fig. {fig_no})")
     axes[-1, 0].set_xlabel("t [s]")
+    return save_figure(fig, path)
+
+
+def _kld(records, n: int, path: Path, fig_no: str) -> Path:
+    """Fig. 6.18b / 6.22b: the KLD statistic delta_k = D of (6.67) against g per epoch, one
+    panel per tracker; filled markers where the tracker broadcast (its replica reset)."""
+    hook = records.column("hook").to_numpy(zero_copy_only=False)
+    rows = np.isin(hook, ("start", "tick")) & ~np.isnan(records.column("g").to_numpy())
+    agent = records.column("agent").to_numpy()[rows]
+    epoch = records.column("epoch").to_numpy()[rows]
+    delta = records.column("delta").to_numpy()[rows]
+    g = records.column("g").to_numpy()[rows]
+    sent = records.column("sent").to_numpy()[rows] == 1.0
+    fig, axes = plt.subplots(n, 1, figsize=(7, 1.3 * n + 0.9), sharex=True, squeeze=False)
+    for i, ax in enumerate(axes[:, 0]):
+        mine = agent == i + 1
+        ax.plot(epoch[mine], delta[mine], ".-", linewidth=0.6, markersize=3, label="delta_k")
+        ax.plot(epoch[mine & sent], delta[mine & sent], "o", markersize=4, label="broadcast")
+        ax.plot(epoch[mine], g[mine], "--", color="black", linewidth=0.8, label="g")
+        ax.set_ylabel(f"tracker {i + 1}")
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize="x-small")
+    axes[0, 0].set_title(f"KLD trigger statistic against its threshold (Fig. {fig_no})")
+    axes[-1, 0].set_xlabel("epoch k")
     return save_figure(fig, path)
 
 
@@ -208,8 +242,9 @@ def draw(scenario, topology, events, signals, records, folder: Path, full: bool)
         The files written, in the order of the module docstring.
     """
     p, n = scenario.params, topology.n
+    kld = full and p.dekf.mode == "etc"
     etc = p.coordination.mode == "etc"
-    numbers = _THESIS[p.target.dim if full else 2, etc]
+    numbers = _THESIS[p.target.dim if full else 2, etc or kld]
     out = []
     if full:
         d = p.target.dim
@@ -226,5 +261,8 @@ def draw(scenario, topology, events, signals, records, folder: Path, full: bool)
         out.append(
             _gamma_errors(signals, records, n, folder / "gamma_errors.png", numbers["gamma_err"])
         )
+    if kld:
+        out.append(_kld(records, n, folder / "kld.png", numbers["kld"]))
+    if etc or kld:
         out.extend(_rasters(events, n, scenario.horizon, folder))
     return out

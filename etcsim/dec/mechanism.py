@@ -5,25 +5,32 @@ ranges with the distributed EKF and pursue it on S-T curves, coordinated through
 (spec 06 §1-§5, §7); ``dec_coordination`` the coordination layer alone under ideal tracking
 (e = 0), for the Lemma 6.2 / 6.4 checks (spec 06 §8 S3, S6).
 
-Metrics of ``dec`` (names fixed; each scalar is the maximum over trackers, the per-tracker
-values are in the summary's agent entries; windows from ``dec.report``):
-``xtilde_tail_mean`` (mean ||x-tilde|| over the last ``tail`` s), ``xtilde_max_after`` (max for
-t >= ``after``), ``xtilde_settle_time`` (from when ||x-tilde|| < ``settle_xtilde`` for good),
-``e_tail_mean`` (mean pursuit error ||e||, tail), ``range_tail_min`` / ``range_tail_max``
-(||p - q|| for t >= ``after``), ``coord_err_tail`` (max over the tail of max_ij |gamma_i -
-gamma_j|), ``coord_settle_time`` (from when that is < ``settle_coord`` for good),
-``gamma_dot_dev_mean`` (mean |gamma' - bar-omega| for t >= ``rate_after``),
+Metrics of ``dec`` (names fixed; each per-tracker metric is the worst tracker's value, the
+largest, or for ``range_tail_min`` the smallest, with every tracker's own value in the summary's
+agent entries; windows from ``dec.report``): ``xtilde_tail_mean`` (mean ||x-tilde|| over the last
+``tail`` s), ``xtilde_max_after`` (max for t >= ``after``), ``xtilde_settle_time`` (from when
+||x-tilde|| < ``settle_xtilde`` for good), ``e_tail_mean`` (mean pursuit error ||e||, tail),
+``range_tail_min`` / ``range_tail_max`` (||p - q|| for t >= ``after``), ``gamma_dot_dev_mean``
+(mean |gamma' - bar-omega| for t >= ``rate_after``), ``pos_cov_sqrt_lmax_final`` (sqrt of the
+largest eigenvalue of the position block of P_k|k at the last fused epoch). Network metrics:
+``coord_err_tail`` and ``coord_err_after`` (max of max_ij |gamma_i - gamma_j| over the tail, and
+for t >= ``rate_after``), ``coord_settle_time`` (from when that is < ``settle_coord`` for good),
 ``tail_angle_dev_deg`` (max over the tail of the deviation of the horizontal bearing gaps
 between neighbouring trackers, seen from the target, from 360/N degrees),
-``pos_cov_sqrt_lmax_final`` (sqrt of the largest eigenvalue of the position block of P_k|k at
-the last fused epoch) and ``pos_cov_sqrt_lmax_spread`` ((max - min) / mean of it over
-trackers), ``dekf_broadcasts`` and ``coord_broadcasts`` (totals over trackers, the broadcasts
-at k = 0 and t = 0 included), ``dekf_late`` and ``dekf_missing`` (pairs that arrived after
-their deadline, or were missing at it).
+``pos_cov_sqrt_lmax_spread`` ((max - min) / mean of the final covariance root over trackers),
+``dekf_broadcasts`` and ``coord_broadcasts`` (totals, the broadcasts at k = 0 and t = 0
+included; per tracker ``broadcasts_dekf`` and ``broadcasts_coord`` in the agent entries),
+``dekf_late`` and ``dekf_missing`` (pairs that arrived after their deadline, or were missing at
+it), ``dekf_lost``, ``coord_lost``, ``dekf_stale`` and ``coord_stale`` (drops and stale
+deliveries per kind). With the KLD trigger: ``dekf_savings`` (1 - broadcasts / (N epochs)) and
+``kld_excess_max`` (max of D - g just after each trigger step, 0 for D where it sent: negative);
+with event-triggered coordination: ``coord_savings`` (against t_f / T_c per tracker) and
+``gamma_error_excess_max`` (max of |gamma - gamma-hat| - h on the output grid).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -35,17 +42,16 @@ from etcsim.dec.agent import (
     CoordinationNetwork,
     CoordinationTracker,
     DecTracker,
-    Dekf,
     TrackingLaw,
 )
 from etcsim.dec.control import input_matrix, right_inverse
+from etcsim.dec.dekf import DekfSettings
 from etcsim.dec.st_curves import StCurve
 from etcsim.engine.topology import Topology
 from etcsim.estimation.covariances import Covariance, check_covariance, covariance_matrix
 from etcsim.estimation.gaussian import Estimate
 from etcsim.estimation.motion import substep_noise, transition
 from etcsim.estimation.trajectories import TrajectorySpec
-from etcsim.triggers import ExpDecayThreshold, Threshold
 
 __all__ = ["DEC", "DEC_COORDINATION", "DecParams"]
 
@@ -105,6 +111,24 @@ class ControllerSpec:
 
 
 @config
+class DecThreshold:
+    """g(t) = c0 + c1 exp(-c2 t), t in s; YAML ``{kind: exp_decay, c0, c1, c2}``.
+
+    Unlike the project's other threshold families it may be zero: g = 0 sends every epoch or
+    at every check, which recovers periodic communication (spec 06 §6.1, Remark 6.10).
+    """
+
+    kind: Literal["exp_decay"] = param("exp_decay", doc="threshold family: exponential decay")
+    c0: float = param(doc="floor c0", ge=0.0)
+    c1: float = param(0.0, doc="initial excess c1 over the floor", ge=0.0)
+    c2: float = param(0.0, doc="decay rate c2, in 1/s", ge=0.0)
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+        """Evaluate g at time(s) `t`."""
+        return self.c0 + self.c1 * np.exp(-self.c2 * np.asarray(t, dtype=float))
+
+
+@config
 class CoordinationSpec:
     """Coordination of the path parameters (spec 06 §4, §6.2)."""
 
@@ -115,8 +139,8 @@ class CoordinationSpec:
     )
     k_c: float = param(0.2, doc="consensus gain k_c", gt=0.0)
     period: float = param(0.1, doc="period T_c of periodic coord messages, s", gt=0.0)
-    threshold: Threshold = param(
-        default_factory=lambda: ExpDecayThreshold(c0=0.1, c1=2.0, c2=0.05),
+    threshold: DecThreshold = param(
+        default_factory=lambda: DecThreshold(c0=0.1, c1=2.0, c2=0.05),
         doc="h(t) of the trigger (6.75), (6.81)",
     )
     delay_compensation: bool = param(
@@ -135,6 +159,14 @@ class DekfSpec:
     pi_self: float | None = param(
         None, doc="fusion weight pi^[i,i] (omitted: 1 / (1 + |N_in|)); neighbours share the rest"
     )
+    mode: Literal["periodic", "etc"] = param(
+        "periodic", doc="every epoch sent (Algorithm 6.2) or KLD-triggered (Algorithm 6.3)"
+    )
+    threshold: DecThreshold = param(
+        default_factory=lambda: DecThreshold(c0=1.5, c1=7.5, c2=0.05),
+        doc="g(t) of the KLD trigger on D = KL(p || p-bar) (6.67)-(6.68), t in s; the thesis's "
+        "(6.80) in epochs is {c0: 3, c1: 15, c2: 0.025}",
+    )
 
 
 @config
@@ -143,7 +175,9 @@ class ReportSpec:
 
     tail: float = param(100.0, doc="tail window: the last `tail` seconds", gt=0.0)
     after: float = param(0.0, doc="start of the xtilde_max_after and range windows, s", ge=0.0)
-    rate_after: float = param(100.0, doc="start of the gamma_dot_dev_mean window, s", ge=0.0)
+    rate_after: float = param(
+        100.0, doc="start of the gamma_dot_dev_mean and coord_err_after windows, s", ge=0.0
+    )
     settle_xtilde: float = param(3.0, doc="threshold of xtilde_settle_time, m", gt=0.0)
     settle_coord: float = param(0.2, doc="threshold of coord_settle_time, rad", gt=0.0)
 
@@ -340,7 +374,7 @@ class _Dec:
                 bounds=bounds,
             )
             pi_self = f.pi_self if f.pi_self is not None else 1.0 / (1 + neighbours.size)
-            dekf = Dekf(
+            dekf = DekfSettings(
                 period=f.period,
                 transition=transition(f.period, d, 1),
                 noise=substep_noise(covariance_matrix(f.Q), f.period, step, d, 1),
@@ -349,6 +383,8 @@ class _Dec:
                 fusion_delay=p.fusion_delay,
                 range_std=p.range_std,
                 depth_offset=p.depth_offset,
+                mode=f.mode,
+                threshold=f.threshold,
             )
             attitude = tr.attitude[0] if d == 2 else _euler_rotation(*tr.attitude)
             oracle = None
@@ -381,8 +417,17 @@ class _Dec:
         late = t >= p.report.rate_after - 1e-9
         per = {"gamma_dot_dev_mean": np.mean(np.abs(rate[late] - p.curve.omega_bar), axis=0)}
         kinds = events.column("msg_kind").to_numpy(zero_copy_only=False)
-        sent = events.column("kind").to_numpy(zero_copy_only=False) == "broadcast"
+        event = events.column("kind").to_numpy(zero_copy_only=False)
+        sent = event == "broadcast"
         out["coord_broadcasts"] = int(np.sum(sent & (kinds == "coord")))
+        for kind in ("dekf", "coord") if self.full else ("coord",):
+            out[f"{kind}_lost"] = int(np.sum((event == "drop") & (kinds == kind)))
+            out[f"{kind}_stale"] = int(np.sum((event == "stale") & (kinds == kind)))
+        if p.coordination.mode == "etc":
+            baseline = n * scenario.horizon / p.coordination.period
+            out["coord_savings"] = 1.0 - out["coord_broadcasts"] / baseline
+            err, h = signals.column("gamma_err").to_numpy(), signals.column("h").to_numpy()
+            out["gamma_error_excess_max"] = float(np.max(err - h))
         if self.full:
             per.update(_tracking_metrics(p, scenario.horizon, t, signals, records, n))
             final = per["pos_cov_sqrt_lmax_final"]
@@ -392,6 +437,10 @@ class _Dec:
             out["dekf_broadcasts"] = int(np.sum(sent & (kinds == "dekf")))
             for name in ("dekf_late", "dekf_missing"):
                 out[name] = int(sum(rep[name] for rep in reports.values()))
+            if p.dekf.mode == "etc":
+                epochs = math.floor(scenario.horizon / p.dekf.period + 1e-9) + 1
+                out["dekf_savings"] = 1.0 - out["dekf_broadcasts"] / (n * epochs)
+                out["kld_excess_max"] = _kld_excess(records)
         # The worst tracker: the largest value, the smallest for a lower end.
         out.update({name: float(_worst(name, values)) for name, values in per.items()})
         out["agents"] = {
@@ -427,8 +476,20 @@ def _coordination_metrics(p: DecParams, horizon: float, t, gamma) -> dict:
     tail = t >= horizon - p.report.tail - 1e-9
     return {
         "coord_err_tail": float(spread[tail].max()),
+        "coord_err_after": float(spread[t >= p.report.rate_after - 1e-9].max()),
         "coord_settle_time": _last_exceedance(t, spread, p.report.settle_coord),
     }
+
+
+def _kld_excess(records) -> float:
+    """max over the epochs of delta - g just after the trigger step, delta = 0 where it sent
+    (the replica was reset): negative unless the trigger missed an epoch (spec 06 §6.1)."""
+    hooks = records.column("hook").to_numpy(zero_copy_only=False)
+    rows = np.isin(hooks, ("start", "tick")) & ~np.isnan(records.column("g").to_numpy())
+    delta = records.column("delta").to_numpy()[rows]
+    sent = records.column("sent").to_numpy()[rows] == 1.0
+    after = np.where(sent, 0.0, delta)
+    return float(np.max(after - records.column("g").to_numpy()[rows]))
 
 
 def _formation_deviation(p: DecParams, horizon: float, t, signals, n) -> float:

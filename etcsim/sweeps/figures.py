@@ -51,7 +51,10 @@ def draw_sweep(out: Path, x: str | None = None, y: str | None = None, by: str | 
     out = Path(out)
     meta = json.loads((out / "sweep.json").read_text())
     table = pq.read_table(out / "summary.parquet")
-    keys = meta["keys"]
+    # Zipped keys vary together: one axis, named by the first (folders written before the
+    # zip was recorded list every key as its own axis).
+    zipped = meta.get("zipped", [])
+    keys = [k for k in meta["keys"] if k not in zipped[1:]]
     x = x or meta["error_metric"]
     # Sweep folders written before message_metric existed have none.
     y = y or meta.get("message_metric", "broadcasts")

@@ -189,9 +189,9 @@ def test_seeds_reproduce_and_differ():
 
 def test_a_filter_losing_definiteness_stops_the_run(monkeypatch, capsys, tmp_path):
     """One line naming the tracker, the epoch and the instant, exit 1, no run folder."""
-    from etcsim.dec import agent
+    from etcsim.dec import dekf
 
-    monkeypatch.setattr(agent, "predict_information", _broken_prediction)
+    monkeypatch.setattr(dekf, "predict_information", _broken_prediction)
     out = tmp_path / "run"
     args = ["run", str(SCENARIOS / "dec_2d_1.yaml"), "--out", str(out), "--set", "horizon=10"]
     short = ["--set", "dec.report.tail=10", "--set", "dec.report.after=0"]

@@ -56,3 +56,18 @@ def test_dec_with_etc_coordination_adds_one_raster_per_message_kind(tmp_path):
         "broadcasts_dekf.png",
     ]
     _assert_pngs(paths, tmp_path, names)
+
+
+def test_the_etc_scenario_draws_figs_6_15_to_6_18(tmp_path):
+    """dec_2d_3_etc: the tracking figures, gamma-tilde against +-h, delta_k against g and the
+    broadcast rasters of both kinds."""
+    paths = _figures(tmp_path, "dec_2d_3_etc", 20.0)
+    names = [
+        *_TRACKING,
+        "path_parameters.png",
+        "gamma_errors.png",
+        "kld.png",
+        "broadcasts_coord.png",
+        "broadcasts_dekf.png",
+    ]
+    _assert_pngs(paths, tmp_path, names)
