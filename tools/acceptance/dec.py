@@ -1,8 +1,12 @@
-"""Acceptance of Chapter 6 (spec 06 §10.2): scenarios S2D-1, S2D-3, S3D-1 and S3D-3 over seeds.
+"""Acceptance of Chapter 6 (spec 06 §10.2): the periodic and event-triggered scenarios over seeds.
 
 Runs ``etcsim sweep`` over seeds 10 .. 19 (``--first-seed``, ``--seeds``) of
-``scenarios/dec_2d_1.yaml``, ``dec_2d_3.yaml``, ``dec_3d_1.yaml`` and ``dec_3d_3.yaml``, checks
-every §10.2 line of those four scenarios seed by seed, and prints per line the spec's target,
+``scenarios/dec_2d_1.yaml``, ``dec_2d_3.yaml``, ``dec_3d_1.yaml``, ``dec_3d_3.yaml`` (S2D-1 ..
+S3D-3), ``dec_2d_3_etc.yaml`` and ``dec_3d_3_etc.yaml`` (E2D-3, E3D-3), the thesis-literal
+``dec_2d_3_etc_thesis.yaml`` (bounded by the Chapter 6 issue: tail <= 1.2 m, 10-50 DEKF
+broadcasts per tracker) and ``dec_3d_3_etc_thesis.yaml`` (reported, not bounded), and
+``dec_2d_3_etc_lossy.yaml`` (tail < 10 m; its late, lost and stale messages reported), checks
+every §10.2 line seed by seed, and prints per line the spec's target,
 the measured range over the seeds (min-max) and the number of seeds that meet it. A line passes
 when at least ceil(0.9 N) of N seeds meet it (9 of 10, as §10.2 says). The lines read the
 ``dec`` metrics of each point's summary (windows from the scenarios' ``dec.report``):
@@ -48,7 +52,17 @@ import pyarrow.parquet as pq
 
 ROOT = Path(__file__).resolve().parents[2]
 
-SCENARIOS = {"dec_2d_1": "S2D-1", "dec_2d_3": "S2D-3", "dec_3d_1": "S3D-1", "dec_3d_3": "S3D-3"}
+SCENARIOS = {
+    "dec_2d_1": "S2D-1",
+    "dec_2d_3": "S2D-3",
+    "dec_3d_1": "S3D-1",
+    "dec_3d_3": "S3D-3",
+    "dec_2d_3_etc": "E2D-3",
+    "dec_3d_3_etc": "E3D-3",
+    "dec_2d_3_etc_thesis": "E2D-3 literal",
+    "dec_3d_3_etc_thesis": "E3D-3 literal",
+    "dec_2d_3_etc_lossy": "E2D-3 lossy",
+}
 """Shipped scenario file (without ``.yaml``) -> the spec's name."""
 
 T_EARLY = 20.0
@@ -85,7 +99,8 @@ class Line:
 
 @dataclass(frozen=True)
 class Median:
-    """One §10.2 comparison over all the seeds: median of `measure` in `better` < in `worse`."""
+    """One §10.2 comparison over all the seeds: median of `measure` in `better` < in `worse`,
+    or, with a `factor`, at most `factor` times it."""
 
     label: str
     quantity: str
@@ -93,6 +108,10 @@ class Median:
     better: str
     worse: str
     measure: Callable[[Point], float]
+    factor: float | None = None
+
+    def holds(self, a: float, b: float) -> bool:
+        return a < b if self.factor is None else a <= self.factor * b
 
     @property
     def needs(self) -> tuple[str, ...]:
@@ -145,6 +164,38 @@ def within(scenario: str, quantity: str, lo: float, hi: float, label: str = "") 
         value,
         lambda v: lo <= v[0] and v[1] <= hi,
         _interval,
+    )
+
+
+def per_tracker(scenario: str, quantity: str, metric: str, lo: float, hi: float) -> Line:
+    """Line: every tracker's `metric` (its agent entry, e.g. ``broadcasts_dekf``) in [lo, hi]."""
+
+    def value(runs: dict[str, Point]) -> tuple[float, ...]:
+        counts = [a[metric] for a in runs[scenario].agents.values()]
+        return (min(counts), max(counts))
+
+    target = f"<= {hi:g} each" if lo <= 0 else f"{lo:g}-{hi:g} each"
+    return Line(
+        SCENARIOS[scenario],
+        quantity,
+        target,
+        (scenario,),
+        value,
+        lambda v: lo <= v[0] and v[1] <= hi,
+        _interval,
+    )
+
+
+def reported(scenario: str, quantity: str, metric: str) -> Line:
+    """A measured value shown beside the others, with no bound (it always passes)."""
+    return Line(
+        SCENARIOS[scenario],
+        quantity,
+        "reported",
+        (scenario,),
+        lambda runs: (runs[scenario].metrics[metric],),
+        lambda v: True,
+        _span,
     )
 
 
@@ -250,6 +301,61 @@ LINES: list[Line | Median] = [
         "pos_cov_sqrt_lmax_spread",
         0.10,
     ),
+    # Chapter 6 (2 of 2): the event-triggered runs (spec 06 §10.2 E2D-3, E3D-3; D6).
+    per_tracker("dec_2d_3_etc", "DEKF broadcasts per tracker (of 226)", "broadcasts_dekf", 8, 45),
+    per_tracker("dec_2d_3_etc", "coord broadcasts per tracker", "broadcasts_coord", 0, 15),
+    at_most("dec_2d_3_etc", f"tail mean {XTI}", "<= 1.5 m", "xtilde_tail_mean", 1.5),
+    at_most("dec_2d_3_etc", f"max {XTI} for t >= 225 s", "<= 7 m", "xtilde_max_after", 7.0),
+    within("dec_2d_3_etc", "||p_i - q|| for t >= 225 s", 27.0, 33.0),
+    at_most("dec_2d_3_etc", f"tail {COORD}", "<= 0.16 rad", "coord_err_tail", 0.16),
+    at_most("dec_2d_3_etc", f"{COORD} for t >= 100 s", "<= 0.25 rad", "coord_err_after", 0.25),
+    Median(
+        "E2D-3 vs S2D-3",
+        f"median tail mean {XT}, ratio",
+        "<= 4",
+        "dec_2d_3_etc",
+        "dec_2d_3",
+        lambda p: p.metrics["xtilde_tail_mean"],
+        factor=4.0,
+    ),
+    at_most("dec_2d_3_etc", "D6: max |gamma~| - h", "<= 0.03", "gamma_error_excess_max", 0.03),
+    at_most(
+        "dec_2d_3_etc",
+        "D6: max delta - g after the trigger",
+        "< 0",
+        "kld_excess_max",
+        0.0,
+        strict=True,
+    ),
+    per_tracker("dec_3d_3_etc", "DEKF broadcasts per tracker (of 101)", "broadcasts_dekf", 8, 30),
+    per_tracker("dec_3d_3_etc", "coord broadcasts per tracker", "broadcasts_coord", 0, 10),
+    at_most("dec_3d_3_etc", f"tail mean {XTI}", "<= 3.5", "xtilde_tail_mean", 3.5),
+    at_most("dec_3d_3_etc", f"max {XTI} for t >= 100 s", "<= 9", "xtilde_max_after", 9.0),
+    at_most(
+        "dec_3d_3_etc", "tail pairwise coordination error", "<= 0.16 rad", "coord_err_tail", 0.16
+    ),
+    within("dec_3d_3_etc", "||p_i - q|| for t >= 100 s", 78.0, 98.0),
+    at_most("dec_3d_3_etc", "D6: max |gamma~| - h", "<= 0.03", "gamma_error_excess_max", 0.03),
+    at_most(
+        "dec_3d_3_etc",
+        "D6: max delta - g after the trigger",
+        "< 0",
+        "kld_excess_max",
+        0.0,
+        strict=True,
+    ),
+    at_most("dec_2d_3_etc_thesis", f"tail mean {XTI}", "<= 1.2 m", "xtilde_tail_mean", 1.2),
+    per_tracker("dec_2d_3_etc_thesis", "DEKF broadcasts per tracker", "broadcasts_dekf", 10, 50),
+    reported("dec_3d_3_etc_thesis", f"tail mean {XTI}", "xtilde_tail_mean"),
+    reported("dec_3d_3_etc_thesis", "DEKF broadcasts (all trackers)", "dekf_broadcasts"),
+    at_most(
+        "dec_2d_3_etc_lossy", f"tail mean {XTI}", "< 10 m", "xtilde_tail_mean", 10.0, strict=True
+    ),
+    reported("dec_2d_3_etc_lossy", "DEKF pairs late", "dekf_late"),
+    reported("dec_2d_3_etc_lossy", "DEKF pairs lost", "dekf_lost"),
+    reported("dec_2d_3_etc_lossy", "coord messages lost", "coord_lost"),
+    reported("dec_2d_3_etc_lossy", "stale DEKF deliveries", "dekf_stale"),
+    reported("dec_2d_3_etc_lossy", "stale coord deliveries", "coord_stale"),
 ]
 
 
@@ -305,7 +411,8 @@ def check(lines: list[Line | Median], points: dict[str, dict[int, Point]]) -> li
         if isinstance(line, Median):
             a = statistics.median(line.measure(points[line.better][s]) for s in seeds)
             b = statistics.median(line.measure(points[line.worse][s]) for s in seeds)
-            measured, ok, count = f"{a:.3g} vs {b:.3g}", a < b, "1/1" if a < b else "0/1"
+            ok = line.holds(a, b)
+            measured, count = f"{a:.3g} vs {b:.3g}", "1/1" if ok else "0/1"
             bad = [] if ok else [f"medians {a:.3g} vs {b:.3g}"]
         else:
             values = [line.value({name: points[name][s] for name in line.needs}) for s in seeds]
@@ -340,7 +447,7 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         choices=SCENARIOS,
         default=list(SCENARIOS),
-        help="a subset of the four scenarios (comparisons needing another are skipped)",
+        help="a subset of the scenarios (comparisons needing another are skipped)",
     )
     parser.add_argument("--quick", action="store_true", help="2 seeds: a smoke test")
     args = parser.parse_args(argv)
