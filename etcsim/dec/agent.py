@@ -451,6 +451,7 @@ class DecTracker(_Copies):
     def on_trigger(self, t: float, z: np.ndarray, name: str) -> Reset:
         """(6.75): broadcast gamma and reset gamma-hat; records gamma-tilde, its size and h(t)
         just before the reset (the top of each saw-tooth)."""
+        z = self._tidy(z)
         record = self._tilde_record(t, z)
         return Reset(z, (self._gamma_message(t, z),), record)
 

@@ -247,3 +247,13 @@ def test_a_sweep_zipping_lists_of_different_lengths_is_refused(capsys, tmp_path)
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert "expected lists of one length, found [2, 3]" in err
+
+
+@pytest.mark.parametrize("name", ["dec_2d_3_etc", "dec_3d_3_etc"])
+def test_the_sweep_block_scales_the_kld_threshold_over_seeds_10_to_19(name):
+    """The headline chart's block: c0 = 1.5 s and c1 = 7.5 s zipped, s in 0 .. 4."""
+    block = scenario(name).sweep
+    s = np.array([0.0, 0.25, 0.5, 1.0, 2.0, 4.0])
+    np.testing.assert_allclose(block.zip["dec.dekf.threshold.c0"], 1.5 * s)
+    np.testing.assert_allclose(block.zip["dec.dekf.threshold.c1"], 7.5 * s)
+    assert block.grid is None and block.seeds == "range(10, 20)"

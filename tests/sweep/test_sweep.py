@@ -351,3 +351,26 @@ def test_two_message_kinds_in_the_table_and_the_figures(tmp_path, monkeypatch):
     draw_sweep(tmp_path)
     assert labels["messages_vs_error.png"] == [("broadcasts_tick", [])]
     assert labels["iet_histograms.png"] == [("", ["even", "tick"])] * 2
+
+
+def test_zipped_keys_are_one_axis_of_the_chart(tmp_path, monkeypatch):
+    """Keys zipped together vary as one: one curve along the first, not one per value of the
+    second (the KLD chart of dec_2d_3_etc zips c0 and c1)."""
+    points, summaries = [], []
+    for index, period in enumerate([0.1, 0.2, 0.25]):
+        events = _two_kind_events(period)
+        folder = tmp_path / "points" / f"p{index}"
+        folder.mkdir(parents=True)
+        pq.write_table(events, folder / "events.parquet")
+        totals, _ = event_summary(events, 1)
+        summaries.append({"totals": totals, "metrics": {"err": period}})
+        values = {"period": period, "twice": 2 * period}
+        points.append(SweepPoint(index, values, 0, "", f"p{index}"))
+    pq.write_table(summary_table(points, summaries), tmp_path / "summary.parquet")
+    meta = {"scenario": "s", "keys": ["period", "twice"], "zipped": ["period", "twice"]}
+    meta["error_metric"] = "err"
+    (tmp_path / "sweep.json").write_text(json.dumps(meta))
+    labels = _capture_figures(monkeypatch)
+    draw_sweep(tmp_path)
+    assert labels["messages_vs_error.png"] == [("broadcasts", [])]  # one curve, no legend
+    assert len(labels["iet_histograms.png"]) == 3  # one panel per value of the zipped axis

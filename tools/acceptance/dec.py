@@ -374,6 +374,8 @@ def sweep(name: str, seeds: list[int], workers: int, out: Path) -> dict[int, Poi
         str(workers),
         "--out",
         str(folder),
+        "--set",
+        "sweep=null",  # the scenario's own sweep block (the KLD chart) is not the acceptance
     ]
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
     table = pq.read_table(folder / "summary.parquet", columns=["point", "seed"]).to_pylist()
