@@ -191,5 +191,8 @@ def test_shipped_scenarios_report_no_violation(path):
         short.append("ranging.tail=1.0")
     if model.startswith("dec"):
         short += ["dec.report.tail=1.0", "dec.report.after=0", "dec.report.rate_after=0"]
+    if model == "slap":
+        short += ["horizon=4.0", "slap.report.tail_start=0", "slap.report.t_check=2"]
+        short += ["slap.report.encircle_start=0"]
     run = simulate(load_scenario(path, short))
     assert run.summary["totals"]["violations"] == 0
