@@ -55,6 +55,12 @@ class MpcSpec:
     barrier_delta: float = param(
         1.0, doc="delta of the relaxed barrier B_delta of J_Track, in m", gt=0.0
     )
+    min_speed: float = param(
+        0.0,
+        doc="floor on the predicted speed v, m/s (0: v_min alone); the floor is lowered to what "
+        "a_v_max can reach from the current speed",
+        ge=0.0,
+    )
     multistart: bool = param(
         True, doc="also start from (a_v max, a_r min) and (a_v max, a_r max); keep the best"
     )
@@ -327,18 +333,43 @@ class SlapMpc:
                 parts.append(velocities[a])
         return np.concatenate(parts), trackers
 
+    def _speed_floors(self, trackers: np.ndarray) -> np.ndarray:
+        """Lower bounds on the predicted speeds v_{k+1..k+N}, shape (p, N): v_min, raised to
+        ``spec.min_speed`` where a_v_max can reach it from the current speed.
+
+        Why a floor: at v = 0 the cost does not depend on a_r (a tracker at rest cannot turn),
+        and a tracker stopped with its heading away from the targets is the best plan of a
+        12 s horizon from every start (turning round from rest takes about 30 s): it stays
+        parked while the targets drift past r*. Spec 05 §5.6 expected the three starts to cure
+        this; here they do not (diagnosed on Sim 2-B: every start converges to the parked
+        plan), and a floor of 0.1 m/s in the planner does.
+        """
+        lim, ts, N = self.limits, self.Ts, self.spec.steps
+        reach = trackers[:, 3:4] + ts * lim.a_v_max * np.arange(1, N + 1)
+        return np.maximum(lim.v_min, np.minimum(self.spec.min_speed, reach))
+
+    def _bounds(self, floors: np.ndarray) -> np.ndarray:
+        """The decision vector's lower bounds with the speed floors of this solve."""
+        lbx = self._lbx.copy()
+        N = self.spec.steps
+        block = 2 * N + 5 * (N + 1)
+        for i, floor in enumerate(floors):
+            lbx[i * block + 2 * N + 5 * np.arange(1, N + 1) + 3] = floor
+        return lbx
+
     def _rollout(self, trackers, plans, saturate: bool) -> np.ndarray:
         """Decision vector [vec M^i, vec Z^i]_i of `plans` (p, N, 2) from the tracker states."""
         lim, ts, N = self.limits, self.Ts, self.spec.steps
+        floors = self._speed_floors(np.asarray(trackers, dtype=float))
         parts = []
-        for z, plan in zip(trackers, plans, strict=True):
+        for z, plan, floor in zip(trackers, plans, floors, strict=True):
             plan = np.array(plan, dtype=float)
             states = [z]
             for n in range(N):
                 if saturate:
                     # v and r change by exactly a T_s over a sample: keep them in their boxes.
                     v, r = states[-1][3], states[-1][4]
-                    a_v = np.clip(plan[n, 0], (lim.v_min - v) / ts, (lim.v_max - v) / ts)
+                    a_v = np.clip(plan[n, 0], (floor[n] - v) / ts, (lim.v_max - v) / ts)
                     a_r = np.clip(plan[n, 1], (lim.r_min - r) / ts, (lim.r_max - r) / ts)
                     plan[n] = np.clip(
                         [a_v, a_r], [lim.a_v_min, lim.a_r_min], [lim.a_v_max, lim.a_r_max]
@@ -411,6 +442,7 @@ class SlapMpc:
         else:
             starts = [_shaped(plan, shape, "guesses") for plan in guesses]
         begin = time.perf_counter()
+        lbx = self._bounds(self._speed_floors(trackers))
         best, n_ok, iterations = None, 0, 0
         for plan in starts:
             w0 = self._rollout(trackers, plan, saturate=True)
@@ -419,7 +451,7 @@ class SlapMpc:
                 self._solver,
                 x0=w0,
                 p=params,
-                lbx=self._lbx,
+                lbx=lbx,
                 ubx=self._ubx,
                 lbg=self._lbg,
                 ubg=self._ubg,

@@ -304,3 +304,37 @@ def test_a_solver_whose_every_start_fails_reports_failure():
     assert solution.plans is None and solution.n_succeeded == 0
     assert math.isnan(solution.objective)
     assert solution.solve_ms > 0
+
+
+def test_the_speed_floor_bounds_the_predicted_speeds():
+    """slap.mpc.min_speed: every predicted speed of the plan at least the floor, lowered to
+    what a_v_max reaches from the current speed (from rest with a_v_max = 0.03 m/s^2: 0.06 m/s
+    after one step, the floor after two)."""
+    from etcsim.slap.mpc import MpcSpec, SlapMpc
+    from etcsim.slap.tracker import TrackerLimits, rk4
+
+    spec = MpcSpec(rho=(0.01, 0.0, 1.0), min_speed=0.1)
+    mpc = SlapMpc(spec, TrackerLimits(), Ts=2.0, sigma=0.5, r_star=100.0, model="A", dz=[[-5.0]])
+    mpc.build()
+    tracker = np.array([[-30.0, -30.0, np.pi, 0.0, 0.0]])
+    floors = mpc._speed_floors(tracker)
+    np.testing.assert_allclose(floors[0], [0.1] * 6)
+    gentle = SlapMpc(
+        spec,
+        TrackerLimits(a_v_min=-0.03, a_v_max=0.03),
+        Ts=2.0,
+        sigma=0.5,
+        r_star=100.0,
+        model="A",
+        dz=[[-5.0]],
+    )
+    np.testing.assert_allclose(gentle._speed_floors(tracker)[0, :3], [0.06, 0.1, 0.1])
+    solution = mpc.solve(
+        tracker, [[5.0, -5.0]], [np.eye(2) / 200.0], np.full((1, 6), 28.3), [[0.29, 0.25]]
+    )
+    assert solution.success
+    z, speeds = tracker[0], []
+    for m in solution.plans[0]:
+        z = rk4(z, m, 2.0, 4)
+        speeds.append(z[3])
+    assert min(speeds) >= 0.1 - 1e-6
