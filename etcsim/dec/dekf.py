@@ -184,7 +184,7 @@ class DekfNode:
         self.settings, self.dim = settings, dim
         self.prior = to_information(prior)
         self.fused_epoch = -1
-        self.counts = {"late": 0, "missing": 0, "epochs": 0}
+        self.counts = {"late": 0, "missing": 0}
         self._pending: dict[int, dict[int, Information]] = {}
         # KLD-triggered: every replica as of the next epoch to fuse, and the stamp it came from.
         self.replicas: dict[int, Information] = {}
@@ -260,7 +260,6 @@ class DekfNode:
         self.prior = predict_information(fused, s.transition, s.noise, s.period)
         self.replicas = {j: self._propagate(r, 1) for j, r in self.replicas.items()}
         self.fused_epoch = k
-        self.counts["epochs"] += 1
         return from_information(fused), len(others)
 
     def _propagate(self, pair: Information, epochs: int) -> Information:

@@ -61,6 +61,11 @@ class RangeArrayEKF(ExtendedKalmanFilter):
         known = np.column_stack([np.asarray(positions, dtype=float), depth_offsets])
         return Measurement(t, ranges, known)
 
+    def step_matrices(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(Phi(dt), Q(dt)) of the prediction x- = Phi x (+ dt u for model A), P- = Phi P Phi^T + Q,
+        for callers that propagate a covariance or an information matrix themselves."""
+        return self._transition(dt), self._process_noise(dt)
+
     def _transition(self, dt: float) -> np.ndarray:
         return np.eye(2) if self.model == "A" else transition(dt, 2, 1)
 

@@ -94,7 +94,7 @@ class SlapTracker:
         self.ticks = TickGrid(pursuit.period)
         self.m = np.zeros(2)
         self._plan, self._plan_step = None, -1
-        self.counts = {"late_commands": 0, "commands": 0, "fallback_steps": 0}
+        self.counts = {"late_commands": 0}
 
     def lti(self) -> None:
         """The unicycle is nonlinear."""
@@ -118,7 +118,6 @@ class SlapTracker:
             y = d + p.sigma * float(self.rngs[alpha].standard_normal())  # drawn even if dropped
             ranges.append(y if d <= p.d_max else math.nan)
         self._apply(k, t, z)
-        self.counts["fallback_steps"] += 1
         payload = np.concatenate([[float(k)], z, ranges])
         record = {"step": float(k), "a_v": self.m[0], "a_r": self.m[1]}
         return Reset(z, (Outgoing("report", payload, 64 * payload.size),), record)
@@ -129,9 +128,7 @@ class SlapTracker:
         if k <= self._plan_step:
             return Reset(z)
         current = _step_of(t, self.pursuit.period)
-        self.counts["commands"] += 1
         self.counts["late_commands"] += int(current > k)
-        self.counts["fallback_steps"] -= int(current == k and k > 0)
         self._plan, self._plan_step = msg.payload[1:].reshape(-1, 2), k
         self._apply(current, t, z)
         return Reset(z, (), {"step": float(current), "a_v": self.m[0], "a_r": self.m[1]})
@@ -176,7 +173,7 @@ class SlapTracker:
         return z[:2]
 
     def report(self) -> dict:
-        """Commands received and late, steps run on a previous plan."""
+        """Commands that arrived after their step had ended."""
         return dict(self.counts)
 
 
@@ -326,21 +323,19 @@ class FusionCentre:
             )
             prior = ekf.update(prior, y).estimate
         self.estimates[alpha] = prior
-        a = ekf._transition(p.period)
+        a, q = ekf.step_matrices(p.period)
         truth_q = target.position(t_k)
         gain = sum((omega(r[1], truth_q, r[2], p.sigma) for r in rows), np.zeros((2, 2)))
         full = np.zeros((ekf.n, ekf.n))
         full[:2, :2] = gain
-        self.truth_info[alpha] = fim_step_linear(
-            self.truth_info[alpha], a, full, ekf._process_noise(p.period)
-        )
+        self.truth_info[alpha] = fim_step_linear(self.truth_info[alpha], a, full, q)
 
     def _lambdas(self) -> np.ndarray:
         """lambda_n = 2 sqrt(kappa lambda_max(P-bar_n pos)), n = k+1..k+N, per target (§5.3)."""
         p, ekf = self.pursuit, self.ekf
         out = np.empty((len(self.estimates), p.steps))
+        a, q = ekf.step_matrices(p.period)
         for alpha, est in enumerate(self.estimates):
-            a, q = ekf._transition(p.period), ekf._process_noise(p.period)
             cov = est.cov
             for n in range(p.steps):
                 cov = a @ cov @ a.T + q

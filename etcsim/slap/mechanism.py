@@ -347,10 +347,11 @@ def _estimation_metrics(p: SlapParams, horizon: float, steps) -> dict:
 def _pursuit_metrics(p: SlapParams, horizon: float, signals, records, n: int) -> dict:
     """Distances, constraints, speeds, encircling and orthogonality (S1, S2, S4-S6)."""
     lim = p.limits
-    t, v = scalar_matrix(signals_of(signals, n), "v", n)
-    _, r = scalar_matrix(signals_of(signals, n), "r", n)
-    _, distance = signal_matrix(signals_of(signals, n), "distance", n)
-    _, bearing = signal_matrix(signals_of(signals, n), "bearing", n)
+    # Only the trackers sample signals: the fusion centre's values are per step, in the records.
+    t, v = scalar_matrix(signals, "v", n)
+    _, r = scalar_matrix(signals, "r", n)
+    _, distance = signal_matrix(signals, "distance", n)
+    _, bearing = signal_matrix(signals, "bearing", n)
     commands = records.filter(np.isin(records.column("agent").to_numpy(), np.arange(1, n + 1)))
     a_v = commands.column("a_v").to_numpy()
     a_r = commands.column("a_r").to_numpy()
@@ -385,11 +386,6 @@ def _pursuit_metrics(p: SlapParams, horizon: float, signals, records, n: int) ->
     else:
         out["beta_dev_mean_deg"] = None
     return out
-
-
-def signals_of(signals, n: int):
-    """The trackers' rows of the signals (the fusion centre reports none)."""
-    return signals.filter(signals.column("agent").to_numpy() <= n)
 
 
 SLAP = _Slap()

@@ -177,7 +177,7 @@ def test_a_late_pair_rebuilds_the_senders_replica_exactly():
     np.testing.assert_allclose(theirs.matrix, mine.matrix, rtol=1e-12)
     np.testing.assert_allclose(theirs.vector, mine.vector, rtol=1e-12)
     assert theirs.t == pytest.approx(6.0)
-    assert not receiver.receive(0, 0, pair) or receiver.counts["late"] == 2  # older: ignored
+    assert receiver.receive(0, 0, pair) and receiver.counts["late"] == 2  # older: ignored
     assert receiver.replicas[0] is theirs
     expected = predict_information(
         predict_information(

@@ -84,7 +84,7 @@ def _lambdas(ekf, estimates, steps, period):
     out = []
     for est in estimates:
         cov, row = est.cov, []
-        a, q = ekf._transition(period), ekf._process_noise(period)
+        a, q = ekf.step_matrices(period)
         for _ in range(steps):
             cov = a @ cov @ a.T + q
             row.append(2.0 * math.sqrt(np.linalg.eigvalsh(cov[:2, :2])[-1]))
