@@ -118,16 +118,7 @@ class ConsensusAgent:
         self.z0 = z0
         self.triggers = ()
         if law in ("etc_a", "etc_b"):
-            period = monitoring.Ts if monitoring.mode == "sampled" else None
-            self.triggers = (
-                Trigger(
-                    "state_error",
-                    self._g,
-                    mode=monitoring.mode,
-                    period=period,
-                    scale=self.threshold,
-                ),
-            )
+            self.triggers = (Trigger.monitored("state_error", self._g, monitoring, self.threshold),)
         self._ubar = 0.0
         self._t_last = 0.0
         self.intervals: list[tuple[float, float, float, float]] = []

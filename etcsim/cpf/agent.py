@@ -118,12 +118,7 @@ class _Etc:
         self._slot = {j: offset + 1 + k for k, j in enumerate(self.neighbours)}
         self.triggers = ()
         if comm.mode == "etc":
-            period = monitoring.Ts if monitoring.mode == "sampled" else None
-            self.triggers = (
-                Trigger(
-                    "gamma_error", self._g, mode=monitoring.mode, period=period, scale=threshold
-                ),
-            )
+            self.triggers = (Trigger.monitored("gamma_error", self._g, monitoring, threshold),)
         values = np.zeros(1 + len(self.neighbours))
         if init == "exact":
             values[0] = gamma0_all[agent]

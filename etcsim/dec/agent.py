@@ -183,15 +183,12 @@ class _Copies:
         self._sent_at, self._sent_gamma = 0.0, float(gamma0)
         self.triggers = ()
         if coordination.mode == "etc":
-            mon = coordination.monitoring
-            period = mon.Ts if mon.mode == "sampled" else None
             self.triggers = (
-                Trigger(
+                Trigger.monitored(
                     "gamma_error",
                     self._gamma_error,
-                    mode=mon.mode,
-                    period=period,
-                    scale=coordination.threshold,
+                    coordination.monitoring,
+                    coordination.threshold,
                 ),
             )
 
@@ -543,8 +540,7 @@ class DecTracker(_Copies):
         return z[: self.dim]
 
     def report(self) -> dict:
-        """DEKF pairs that arrived after their epoch's deadline, pairs missing at a deadline,
-        epochs fused."""
+        """DEKF pairs that arrived after their epoch's deadline, and pairs missing at one."""
         return {f"dekf_{name}": value for name, value in self.node.counts.items()}
 
 

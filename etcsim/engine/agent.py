@@ -203,15 +203,16 @@ class HybridAgent:
         segment (costly to integrate) with nothing of this agent's own due at `t`."""
         if self.behaviour.lti() is not None:
             return False
+        return self._next_own() > t + self.sim.solver.time_tol
+
+    def _next_own(self) -> float:
+        """The agent's next own instant: a tick, a sampled trigger check or a late tick."""
         t_sample = min(self._next_sample.values(), default=math.inf)
-        return min(self._next_tick, t_sample, self._next_late) > t + self.sim.solver.time_tol
+        return min(self._next_tick, t_sample, self._next_late)
 
     def _plan(self, t: float, z: np.ndarray) -> tuple[Segment, int]:
         sim, b = self.sim, self.behaviour
-        t_sample = min(self._next_sample.values(), default=math.inf)
-        t_stop = min(
-            sim.t_end, t + sim.solver.lookahead, self._next_tick, t_sample, self._next_late
-        )
+        t_stop = min(sim.t_end, t + sim.solver.lookahead, self._next_own())
         exact = [b.triggers[k] for k in self._exact]
         lti = b.lti()
         if lti is not None:

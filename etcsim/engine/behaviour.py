@@ -100,6 +100,13 @@ class Trigger:
         if self.mode == "sampled" and not (self.period and self.period > 0):
             raise ValueError(f"sampled trigger '{self.name}' needs a positive period")
 
+    @classmethod
+    def monitored(cls, name: str, g: TriggerFunction, monitoring, scale=None) -> Trigger:
+        """The trigger `g` as a scenario's ``monitoring`` section asks: exact, or sampled every
+        ``monitoring.Ts`` seconds (`etcsim.engine.settings.MonitoringSpec`)."""
+        sampled = monitoring.mode == "sampled"
+        return cls(name, g, monitoring.mode, monitoring.Ts if sampled else None, scale)
+
 
 @dataclass(frozen=True, slots=True)
 class Outgoing:
