@@ -41,7 +41,6 @@ import argparse
 import json
 import math
 import statistics
-import subprocess
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -49,6 +48,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
+from seeded_sweep import sweep_seeds
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -359,32 +359,6 @@ LINES: list[Line | Median] = [
 ]
 
 
-def sweep(name: str, seeds: list[int], workers: int, out: Path) -> dict[int, Point]:
-    """Run the scenario over `seeds` with ``etcsim sweep``; its points by seed."""
-    folder = out / name
-    command = [
-        sys.executable,
-        "-m",
-        "etcsim",
-        "sweep",
-        str(ROOT / "scenarios" / f"{name}.yaml"),
-        "--seeds",
-        f"range({seeds[0]}, {seeds[-1] + 1})",  # a lone integer would be a count of seeds
-        "--workers",
-        str(workers),
-        "--out",
-        str(folder),
-        "--set",
-        "sweep=null",  # the scenario's own sweep block (the KLD chart) is not the acceptance
-    ]
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    table = pq.read_table(folder / "summary.parquet", columns=["point", "seed"]).to_pylist()
-    found = [row["seed"] for row in table]
-    if found != seeds:
-        raise RuntimeError(f"{folder}: expected the points of seeds {seeds}, found {found}")
-    return {row["seed"]: read_point(folder / "points" / row["point"], row["seed"]) for row in table}
-
-
 def read_point(folder: Path, seed: int) -> Point:
     """The metrics of the run folder `folder` and its largest ||x-tilde|| at `T_EARLY`."""
     summary = json.loads((folder / "summary.json").read_text())
@@ -457,7 +431,13 @@ def main(argv: list[str] | None = None) -> int:
     if count < 1:
         parser.error(f"--seeds must be at least 1, found {count}")
     seeds = list(range(args.first_seed, args.first_seed + count))
-    points = {name: sweep(name, seeds, args.workers, args.out) for name in args.scenarios}
+    points = {
+        name: {
+            seed: read_point(folder, seed)
+            for seed, folder in sweep_seeds(name, seeds, args.workers, args.out).items()
+        }
+        for name in args.scenarios
+    }
     failures = check(LINES, points)
     print()
     for line in failures:

@@ -39,14 +39,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import shutil
-import subprocess
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import pyarrow.parquet as pq
+from seeded_sweep import sweep_seeds
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -218,34 +216,9 @@ LINES: list[Line] = [
 ]
 
 
-def sweep(name: str, seeds: list[int], workers: int, out: Path, fresh: bool) -> dict[int, Point]:
-    """Run the scenario over `seeds` with ``etcsim sweep``; its points by seed."""
-    folder = out / name
-    if fresh and folder.exists():
-        shutil.rmtree(folder)
-    command = [
-        sys.executable,
-        "-m",
-        "etcsim",
-        "sweep",
-        str(ROOT / "scenarios" / f"{name}.yaml"),
-        "--seeds",
-        f"range({seeds[0]}, {seeds[-1] + 1})",  # a lone integer would be a count of seeds
-        "--workers",
-        str(workers),
-        "--out",
-        str(folder),
-    ]
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    table = pq.read_table(folder / "summary.parquet", columns=["point", "seed"]).to_pylist()
-    found = [row["seed"] for row in table]
-    if found != seeds:
-        raise RuntimeError(f"{folder}: expected the points of seeds {seeds}, found {found}")
-    points = {}
-    for row in table:
-        summary = json.loads((folder / "points" / row["point"] / "summary.json").read_text())
-        points[row["seed"]] = Point(row["seed"], summary["metrics"])
-    return points
+def read_point(folder: Path, seed: int) -> Point:
+    """The metrics of the run folder `folder`."""
+    return Point(seed, json.loads((folder / "summary.json").read_text())["metrics"])
 
 
 def _fmt(x: float) -> str:
@@ -341,7 +314,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--seeds must be at least 1, found {count}")
     seeds = list(range(args.first_seed, args.first_seed + count))
     points = {
-        name: sweep(name, seeds, args.workers, args.out, args.fresh) for name in args.scenarios
+        name: {
+            seed: read_point(folder, seed)
+            for seed, folder in sweep_seeds(name, seeds, args.workers, args.out, args.fresh).items()
+        }
+        for name in args.scenarios
     }
     failures = check(LINES, points)
     solver_summary(points)
