@@ -21,6 +21,7 @@ import numpy as np
 
 from etcsim.consensus.model import AgentModel
 from etcsim.engine.behaviour import (
+    CompiledDerivative,
     LtiDynamics,
     Outgoing,
     Reset,
@@ -166,7 +167,7 @@ class ConsensusAgent:
         for j, a in zip(self.senders, self.weights, strict=True):
             law[:, self._slot[j]] -= a * self.gain
         self._law = law
-        self._lti = None
+        self._lti = self._compiled = None
         if model.affine is None:
             return
         M = np.zeros((size, size))
@@ -191,6 +192,21 @@ class ConsensusAgent:
     def lti(self) -> LtiDynamics | None:
         """Exact LTI segments when f is affine (zero or a constant drift)."""
         return self._lti
+
+    def compiled(self) -> CompiledDerivative | None:
+        """`derivative` compiled, for the §2.7 sine term (`etcsim.consensus.compiled`)."""
+        if self.model.sine is None:
+            return None
+        if self._compiled is None:
+            from etcsim.consensus.compiled import pack_sine_network, sine_network
+
+            k_out, k_in, gain = self.model.sine
+            u_start = self._u.start if self.zoh else -1
+            params = pack_sine_network(
+                self.model.A, self.model.B, self._law, self._copies, k_out, k_in, gain, u_start
+            )
+            self._compiled = CompiledDerivative(sine_network, params)
+        return self._compiled
 
     def derivative(self, t: float, z: np.ndarray) -> np.ndarray:
         """dz/dt between jumps (module docstring), on all copies at once.

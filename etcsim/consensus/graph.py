@@ -21,10 +21,12 @@ def as_topology(graph: Topology | np.ndarray | nx.Graph) -> Topology:
     A networkx edge ``u -> v`` with attribute ``weight`` (default 1) means v receives from u;
     nodes are taken in sorted order.
     """
-    import networkx as nx
-
     if isinstance(graph, Topology):
         return graph
+    if isinstance(graph, np.ndarray):
+        return Topology(np.asarray(graph, dtype=float))
+    import networkx as nx
+
     if isinstance(graph, nx.Graph):
         adj = nx.to_numpy_array(graph, nodelist=sorted(graph.nodes), weight="weight").T
         return Topology(adj)

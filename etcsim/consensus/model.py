@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from typing import Annotated, Literal
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from etcsim.config import Tag, config, param
@@ -108,6 +107,9 @@ class AgentModel:
         Global Lipschitz constant l of f in x.
     affine : ndarray or None
         When f is a constant vector, that vector: the segment dynamics are then LTI.
+    sine : (int, int, float) or None
+        When f is the §2.7 sine term, its 0-based out and in components and gain, for the
+        compiled right-hand side (`etcsim.consensus.compiled`).
     """
 
     A: np.ndarray
@@ -115,6 +117,7 @@ class AgentModel:
     f: Callable[[np.ndarray, float], np.ndarray]
     lipschitz: float
     affine: np.ndarray | None
+    sine: tuple[int, int, float] | None = None
 
     @property
     def n(self) -> int:
@@ -150,7 +153,7 @@ class AgentModel:
                 out[k_out] = gain * np.sin(x[k_in])
                 return out
 
-            return cls(A, B, sine, lipschitz, None)
+            return cls(A, B, sine, lipschitz, None, (k_out, k_in, float(gain)))
         if isinstance(term, PythonTerm):
             return cls(A, B, term.function, lipschitz, None)
         if len(term.components) != n:
@@ -182,6 +185,8 @@ class AgentModel:
             aug = np.zeros((n + 1, n + 1))
             aug[:n, :n], aug[:n, n] = self.A, self.affine
             return (expm(aug * (t1 - t0)) @ np.append(x0, 1.0))[:n]
+        from scipy.integrate import solve_ivp
+
         sol = solve_ivp(lambda t, x: self.nominal(x, t), (t0, t1), x0, rtol=1e-12, atol=1e-14)
         return sol.y[:, -1]
 

@@ -34,7 +34,7 @@ from collections import deque
 import numpy as np
 import simpy
 
-from etcsim.engine.behaviour import Behaviour, Reset, TickGrid
+from etcsim.engine.behaviour import Behaviour, CompiledDerivative, Reset, TickGrid
 from etcsim.engine.channel import Delivery
 from etcsim.engine.integrate import LtiPropagator, Segment, propagate_ode
 from etcsim.errors import SchedulingError, SolverError, ZenoError
@@ -105,6 +105,7 @@ class HybridAgent:
         self._late: TickGrid | None = getattr(behaviour, "late_ticks", None)
         self._next_late = self._late.first(t0) if self._late is not None else math.inf
         self._observe = getattr(behaviour, "observe", None)
+        self._compiled_rhs = getattr(behaviour, "compiled", None)
         self._sample_estimates = getattr(behaviour, "sample_estimates", None)
         self._lti_key = None
         self._lti: LtiPropagator | None = None
@@ -221,18 +222,34 @@ class HybridAgent:
             seg = self._lti.propagate(t, z, t_stop, exact)
         else:
             s = sim.solver
+            compiled = self._compiled(s)
             try:
-                seg = propagate_ode(
-                    b.derivative,
-                    t,
-                    z,
-                    t_stop,
-                    exact,
-                    rtol=s.rtol,
-                    atol=s.atol,
-                    method=s.method,
-                    max_step=s.max_step or math.inf,
-                )
+                if compiled is not None and t_stop > t:
+                    # numba loads with the first compiled segment (imports only where used).
+                    from etcsim.engine.compiled import propagate_compiled
+
+                    seg = propagate_compiled(
+                        compiled,
+                        t,
+                        z,
+                        t_stop,
+                        exact,
+                        rtol=s.rtol,
+                        atol=s.atol,
+                        max_step=s.max_step or math.inf,
+                    )
+                else:
+                    seg = propagate_ode(
+                        b.derivative,
+                        t,
+                        z,
+                        t_stop,
+                        exact,
+                        rtol=s.rtol,
+                        atol=s.atol,
+                        method=s.method,
+                        max_step=s.max_step or math.inf,
+                    )
             except SolverError as exc:
                 raise exc.for_agent(self.index + 1) from None
         counters = sim.trace.counters
@@ -241,6 +258,12 @@ class HybridAgent:
         counters["roots"] += seg.n_roots
         counters["maxima"] += seg.n_maxima
         return seg, self._klass(seg)
+
+    def _compiled(self, solver) -> CompiledDerivative | None:
+        """The behaviour's compiled right-hand side, where the settings ask for it (rule 14)."""
+        if not (solver.compiled and solver.method == "RK45") or self._compiled_rhs is None:
+            return None
+        return self._compiled_rhs()
 
     def _klass(self, seg: Segment) -> int:
         """Priority class of the wake-up at the end of `seg`."""

@@ -47,6 +47,10 @@ Rules a behaviour follows:
     keeps one row per (t, agent, neighbour) in the run's estimates table: estimates exist per
     link, so one signal column per possible neighbour (NaN in the rows of agents that do not
     hear it) would grow with the square of the number of agents.
+14. Optional: ``compiled()`` returns a `CompiledDerivative`, the right-hand side ``derivative``
+    as a numba-compiled function, or ``None``; like ``lti()`` it may change only at a
+    discontinuity. With ``solver.method`` RK45 and ``solver.compiled`` on, the engine steps
+    such segments in compiled code (`etcsim.engine.compiled`).
 """
 
 from __future__ import annotations
@@ -60,6 +64,7 @@ import numpy as np
 
 __all__ = [
     "Behaviour",
+    "CompiledDerivative",
     "LtiDynamics",
     "Outgoing",
     "Reset",
@@ -106,6 +111,24 @@ class Trigger:
         ``monitoring.Ts`` seconds (`etcsim.engine.settings.MonitoringSpec`)."""
         sampled = monitoring.mode == "sampled"
         return cls(name, g, monitoring.mode, monitoring.Ts if sampled else None, scale)
+
+
+@dataclass(frozen=True, slots=True)
+class CompiledDerivative:
+    """``derivative(t, z)`` as ``rhs(t, z, params, dz)``, a numba-compiled function (rule 14).
+
+    Parameters
+    ----------
+    rhs : numba dispatcher
+        Writes dz/dt into ``dz``; compiled at module level with
+        ``njit(etcsim.engine.compiled.RHS_SIGNATURE, cache=True)``.
+    params : ndarray, shape (p,)
+        Everything `rhs` reads besides ``t`` and ``z``, packed in one contiguous float array
+        (integers as floats), fixed until the next discontinuity.
+    """
+
+    rhs: Callable
+    params: np.ndarray
 
 
 @dataclass(frozen=True, slots=True)

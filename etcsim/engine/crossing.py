@@ -35,7 +35,14 @@ from scipy.optimize import brentq, minimize_scalar
 
 from etcsim.engine.behaviour import Trigger
 
-__all__ = ["SAFETY", "CrossingScan", "Violation", "suspect_windows", "violations"]
+__all__ = [
+    "SAFETY",
+    "CrossingScan",
+    "Violation",
+    "clearly_quiet_stretches",
+    "suspect_windows",
+    "violations",
+]
 
 SAFETY = 4.0
 _MARGIN = SAFETY / 8.0
@@ -120,6 +127,23 @@ def _all_clearly_quiet(values: np.ndarray) -> bool:
     """`_clearly_quiet` of every row at once, in array operations for long rows."""
     bend = np.abs(values[:, :-2] - 2.0 * values[:, 1:-1] + values[:, 2:]).max(axis=1)
     return bool((values.max(axis=1) + _MARGIN * bend < 0.0).all())
+
+
+def clearly_quiet_stretches(values: np.ndarray) -> np.ndarray:
+    """Which of many stretches `suspect_windows` clears outright: every trigger's samples
+    negative and its rule-1 bound over the whole stretch below zero.
+
+    Parameters
+    ----------
+    values : ndarray, shape (m, s, K + 1)
+        m trigger functions on s stretches of K + 1 samples each (K >= 2).
+
+    Returns
+    -------
+    ndarray of bool, shape (s,)
+    """
+    bend = np.abs(values[:, :, :-2] - 2.0 * values[:, :, 1:-1] + values[:, :, 2:]).max(axis=2)
+    return (values.max(axis=2) + _MARGIN * bend < 0.0).all(axis=0)
 
 
 def _quiet_run(row: np.ndarray) -> tuple[int | None, int]:

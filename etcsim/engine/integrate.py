@@ -30,8 +30,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import integrate
-from scipy.integrate._ivp.rk import RkDenseOutput
 from scipy.linalg import expm
 
 from etcsim.engine.behaviour import LtiDynamics, Trigger
@@ -53,9 +51,6 @@ _MIN_WINDOWS = 4
 # interpolant's own set-up, which costs as much as the rest of the per-step check.
 _CHECK_POWERS = {
     order: np.cumprod(np.tile(_CHECKS[1:], (order + 1, 1)), axis=0) for order in (2, 3)
-}
-_SOLVERS = {
-    name: getattr(integrate, name) for name in ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 }
 
 
@@ -134,9 +129,10 @@ def _constant(t0: float, z0: np.ndarray) -> Segment:
     return Segment(t0, t0, None, evaluate)
 
 
-def _at_checks(dense, times: np.ndarray) -> np.ndarray:
-    """The step interpolant at the check points ``times`` (the step's last four)."""
-    if isinstance(dense, RkDenseOutput):
+def _at_checks(dense, times: np.ndarray, rk: bool) -> np.ndarray:
+    """The step interpolant at the check points ``times`` (the step's last four); `rk` for an
+    RK23/RK45 interpolant."""
+    if rk:
         return dense.y_old[:, None] + dense.h * (dense.Q @ _CHECK_POWERS[dense.order])
     return dense(times)
 
@@ -215,9 +211,13 @@ _NON_FINITE = "non-finite right-hand side"
 
 
 def _propagate_ode(fun, t0, z0, t_end, triggers, rtol, atol, method, max_step) -> Segment:
+    # scipy.integrate loads with the first scipy-stepped segment (imports only where used).
+    from scipy import integrate
+
+    rk = method in ("RK45", "RK23")
     check = None if method in _EXPLICIT else _FiniteCheck(fun)
     try:
-        solver = _SOLVERS[method](
+        solver = getattr(integrate, method)(
             check or fun, t0, z0, t_end, rtol=rtol, atol=atol, max_step=max_step
         )
     except ValueError:
@@ -251,7 +251,7 @@ def _propagate_ode(fun, t0, z0, t_end, triggers, rtol, atol, method, max_step) -
         step = t_old + (t_new - t_old) * _CHECKS
         step[-1] = t_new
         samples[:, 0] = samples[:, -1]
-        samples[:, 1:] = _trigger_values(triggers, step[1:], _at_checks(dense, step[1:]))
+        samples[:, 1:] = _trigger_values(triggers, step[1:], _at_checks(dense, step[1:], rk))
         if samples[:, 0].max() >= 0.0:
             seg.checks.append((step, samples.copy()))
         windows = suspect_windows(samples)

@@ -23,6 +23,11 @@ class SolverSpec:
     method: Literal["RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = param(
         "RK45", doc="scipy.integrate solver of nonlinear segments"
     )
+    compiled: bool = param(
+        True,
+        doc="step RK45 segments in compiled code where the model offers a compiled right-hand "
+        "side (numba); false: scipy's RK45",
+    )
     max_step: float | None = param(
         None, doc="longest solver step of nonlinear segments, in s (none: no limit)", gt=0.0
     )

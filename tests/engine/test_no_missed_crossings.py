@@ -58,7 +58,7 @@ def _threshold(rng, c1_max):
     return f"{{kind: exp_decay, c0: {c0:.6g}, c1: {c1:.6g}, c2: {c2:.6g}}}"
 
 
-def _six_agent_case(law, seed, method):
+def _six_agent_case(law, seed, method, compiled=True):
     rng = np.random.default_rng([8, seed])
     x0 = rng.uniform(-4, 4, size=(6, 4)).round(4).tolist()
     run = simulate(
@@ -71,6 +71,7 @@ def _six_agent_case(law, seed, method):
             "output.dt=0.04",
             "consensus.ubar_step=0",
             f"solver.method={method}",
+            f"solver.compiled={str(compiled).lower()}",
         )
     )
     return run, np.array(x0)
@@ -85,9 +86,11 @@ def _six_agent_reference(run, x0, law, t_end):
 
 @pytest.mark.parametrize("law", ["etc_a", "etc_b"])
 def test_six_agent_consensus_against_reference(law):
-    """ETC-A and ETC-B on the §2.7 network, random states and thresholds, RK45 and LSODA."""
+    """ETC-A and ETC-B on the §2.7 network, random states and thresholds: RK45 compiled and
+    scipy's, LSODA."""
+    solvers = [("RK45", True), ("RK45", False), ("LSODA", True)]
     for seed in range(CASES):
-        runs = [_six_agent_case(law, seed, method) for method in ("RK45", "LSODA")]
+        runs = [_six_agent_case(law, seed, *solver) for solver in solvers]
         reference = _six_agent_reference(*runs[0], law, SIX_AGENT_HORIZON)
         for run, _ in runs:
             _assert_matches(run, reference)
