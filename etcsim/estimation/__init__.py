@@ -4,8 +4,9 @@
 with its model hooks; `motion` the kinematic transitions and the three process-noise conventions;
 `ranges` the range, its Jacobians and the squared-range signals; `trajectories` the exogenous
 paths; `fim` the Bayesian FIM of ranges, its bounds and ideal geometries (spec 05 §3-§4);
-`range_array` the EKF of one target ranged by several trackers (spec 05 §5.2); `covariances`
-the covariances of scenario files.
+`range_array` the EKF of one target ranged by several trackers (spec 05 §5.2); `gaussian_sum`
+a Gaussian sum of such EKFs for a multimodal start; `covariances` the covariances of scenario
+files.
 """
 
 from etcsim.estimation.fim import (
@@ -36,6 +37,13 @@ from etcsim.estimation.gaussian import (
     kl_divergence,
     symmetrise,
     to_information,
+)
+from etcsim.estimation.gaussian_sum import (
+    GaussianSumFilter,
+    Mixture,
+    hermite_split,
+    log_likelihood,
+    split_gaussian,
 )
 from etcsim.estimation.kalman import ExtendedKalmanFilter, KalmanFilter, Measurement, Update
 from etcsim.estimation.motion import (
@@ -68,8 +76,10 @@ from etcsim.estimation.trajectories import (
 )
 
 __all__ = [
+    "GaussianSumFilter",
     "GeometryResidual",
     "InformationBound",
+    "Mixture",
     "attains_bound_a",
     "attains_bound_b",
     "bound_a",
@@ -106,6 +116,9 @@ __all__ = [
     "Unicycle",
     "Update",
     "from_information",
+    "hermite_split",
+    "log_likelihood",
+    "split_gaussian",
     "kl_divergence",
     "range_difference_signal",
     "range_jacobian",

@@ -11,12 +11,14 @@ arrives after its step has ended is late: its element for the current step appli
 
 `FusionCentre` plans step 0 from the priors in its start hook. For k >= 1 it acts as soon as
 every tracker's report for step k is in, or at the deadline t_k + ``slap.deadline``: one EKF per
-target on the ranges that arrived (spec 05 §5.2), the open-loop predicted ellipse size lambda
-(§5.3), then the OCP (Definition 5.1) from the trackers' reported states (a missing report:
-the last reported state propagated under the plan it was sent), and one addressed ``command``
-per tracker with its whole plan, sent ``slap.compute_time`` after it acted. When every start of
-the OCP fails the plans shifted by one step are sent instead, and the failure counted. A report
-for a step already acted on is late and unused.
+target on the ranges that arrived (spec 05 §5.2; with ``slap.ekf.gaussian_sum`` the first
+density to meet a range is split into a Gaussian sum of EKFs, whose leading component is the
+estimate until one is left, `etcsim.estimation.gaussian_sum`), the open-loop predicted ellipse
+size lambda (§5.3), then the OCP (Definition 5.1) from the trackers' reported states (a missing
+report: the last reported state propagated under the plan it was sent), and one addressed
+``command`` per tracker with its whole plan, sent ``slap.compute_time`` after it acted. When
+every start of the OCP fails the plans shifted by one step are sent instead, and the failure
+counted. A report for a step already acted on is late and unused.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import numpy as np
 from etcsim.engine.behaviour import LtiDynamics, Outgoing, Reset, TickGrid
 from etcsim.estimation.fim import fim_step_linear, omega
 from etcsim.estimation.gaussian import Estimate
+from etcsim.estimation.gaussian_sum import GaussianSumFilter, Mixture
 from etcsim.estimation.range_array import RangeArrayEKF
 from etcsim.estimation.ranges import slant_range
 from etcsim.slap.tracker import propagate, rhs
@@ -200,6 +203,9 @@ class FusionCentre:
         Its position, for distance-dependent channels.
     kappa : float
         Scale of the ellipse size lambda = 2 sqrt(kappa lambda_max(P_pos)) (spec 05 A5).
+    gaussian_sum : GaussianSumFilter or None
+        Splits each target's density at its first range into a Gaussian sum of `ekf`s; None: the
+        plain EKF throughout.
     """
 
     triggers = ()
@@ -217,12 +223,17 @@ class FusionCentre:
         compute_time: float,
         place: np.ndarray,
         kappa: float,
+        gaussian_sum: GaussianSumFilter | None = None,
     ) -> None:
         self.agent, self.pursuit, self.ekf, self.mpc = agent, pursuit, ekf, mpc
+        self.gaussian_sum = gaussian_sum
         self.n_trackers = len(trackers0)
         self.states = np.array(trackers0, dtype=float)
         self.state_step = np.zeros(self.n_trackers, dtype=int)
         self.estimates = list(priors)
+        # Per target: its mixture while one is running, and whether it was split yet.
+        self.mixtures: list[Mixture | None] = [None] * len(priors)
+        self._split = [gaussian_sum is None] * len(priors)
         self.truth_info = [np.linalg.inv(est.cov) for est in priors]
         self.plans = [np.zeros((pursuit.steps, 2)) for _ in range(self.n_trackers)]
         self.deadlines = TickGrid(pursuit.period, offset=deadline)
@@ -316,19 +327,38 @@ class FusionCentre:
         p, ekf = self.pursuit, self.ekf
         est = self.estimates[alpha]
         u = target.velocity(est.t) if ekf.model == "A" else None
-        prior = ekf.predict(est, t_k, u)
+        y = None
         if rows:
             y = ekf.measurement(
                 t_k, [r[0] for r in rows], [r[1] for r in rows], [r[2] for r in rows]
             )
-            prior = ekf.update(prior, y).estimate
-        self.estimates[alpha] = prior
+        self.estimates[alpha] = self._filter(alpha, est, t_k, u, y)
         a, q = ekf.step_matrices(p.period)
         truth_q = target.position(t_k)
         gain = sum((omega(r[1], truth_q, r[2], p.sigma) for r in rows), np.zeros((2, 2)))
         full = np.zeros((ekf.n, ekf.n))
         full[:2, :2] = gain
         self.truth_info[alpha] = fim_step_linear(self.truth_info[alpha], a, full, q)
+
+    def _filter(self, alpha: int, est: Estimate, t_k: float, u, y) -> Estimate:
+        """Target alpha's estimate at t_k from `est` and the ranges `y` (None: none arrived):
+        its EKF, or the Gaussian sum split from the first density a range meets, whose leading
+        component is the estimate until the mixture settles."""
+        ekf, gsf, mix = self.ekf, self.gaussian_sum, self.mixtures[alpha]
+        if mix is None:
+            prior = ekf.predict(est, t_k, u)
+            if y is None:
+                return prior
+            if self._split[alpha]:
+                return ekf.update(prior, y).estimate
+            self._split[alpha] = True
+            mix = gsf.split(prior)
+        else:
+            mix = gsf.predict(mix, t_k, u)
+        if y is not None:
+            mix = gsf.reduce(gsf.update(mix, y))
+        self.mixtures[alpha] = None if gsf.settled(mix) else mix
+        return mix.leading
 
     def _lambdas(self) -> np.ndarray:
         """lambda_n = 2 sqrt(kappa lambda_max(P-bar_n pos)), n = k+1..k+N, per target (§5.3)."""
@@ -376,7 +406,8 @@ class FusionCentre:
 
     def _errors(self, t_k: float) -> dict:
         """PosErr and VelErr (5.60), sums over targets; per target the estimate, its covariance,
-        and ln det of P-hat^-1 against the realised Bayesian FIM (S7)."""
+        and ln det of P-hat^-1 against the realised Bayesian FIM (S7); with a Gaussian sum, its
+        components and the leading weight (1 and 1 once settled)."""
         pos = vel = 0.0
         record = {}
         for alpha, (est, target) in enumerate(
@@ -389,6 +420,11 @@ class FusionCentre:
             record[f"P_{alpha + 1}"] = est.cov[:2, :2].ravel()
             record[f"logdet_info_{alpha + 1}"] = -float(np.linalg.slogdet(est.cov)[1])
             record[f"logdet_fim_{alpha + 1}"] = float(np.linalg.slogdet(self.truth_info[alpha])[1])
+        if self.gaussian_sum is not None:
+            for alpha, mix in enumerate(self.mixtures):
+                running = mix is not None
+                record[f"components_{alpha + 1}"] = float(len(mix) if running else 1)
+                record[f"leading_weight_{alpha + 1}"] = float(mix.weights.max() if running else 1)
         record["pos_err"] = pos
         if self.ekf.model == "B":
             record["vel_err"] = vel

@@ -39,6 +39,7 @@ from etcsim.estimation.fim import (
     geometry_residual_b,
 )
 from etcsim.estimation.gaussian import Estimate
+from etcsim.estimation.gaussian_sum import GaussianSumFilter
 from etcsim.estimation.range_array import RangeArrayEKF
 from etcsim.estimation.ranges import slant_range
 from etcsim.slap.agent import FusionCentre, Pursuit, SlapTracker
@@ -46,7 +47,7 @@ from etcsim.slap.mpc import MpcSpec, SlapMpc
 from etcsim.slap.targets import DriftingTarget
 from etcsim.slap.tracker import TrackerLimits
 
-__all__ = ["SLAP", "SlapParams"]
+__all__ = ["SLAP", "SlapParams", "gaussian_sum"]
 
 
 @config
@@ -79,11 +80,48 @@ class FieldSpec:
 
 
 @config
+class GaussianSumSpec:
+    """A Gaussian-sum start of each target's EKF (beyond the thesis; see
+    `etcsim.estimation.gaussian_sum`): at its first range the density is split on a
+    Gauss-Hermite grid of its position, one EKF per component, weighted by the innovation
+    likelihoods; the leading component is the estimate."""
+
+    points: int = param(
+        1, doc="Gauss-Hermite nodes per principal axis of the position (1: the plain EKF)", ge=1
+    )
+    scale: float = param(
+        0.5, doc="each component's standard deviation over the prior's, in (0, 1)", gt=0.0
+    )
+    prune: float = param(1.0e-6, doc="components of smaller weight are dropped", ge=0.0)
+    merge: float = param(
+        4.0, doc="squared Mahalanobis distance within which components merge", ge=0.0
+    )
+    window: float | None = param(
+        None,
+        doc="s after the split when the leading component alone goes on (omitted: once one is "
+        "left)",
+        ge=0.0,
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        """A scale in (0, 1) and a prune threshold below 1."""
+        if self.points > 1 and not self.scale < 1.0:
+            return [("scale", f"expected a value in (0, 1), found {self.scale}")]
+        if not self.prune < 1.0:
+            return [("prune", f"expected a value in [0, 1), found {self.prune}")]
+        return []
+
+
+@config
 class EkfSpec:
-    """The EKF's process noise (spec 05 §5.2 ASSUMPTION)."""
+    """The EKF's process noise (spec 05 §5.2 ASSUMPTION) and its optional Gaussian-sum start."""
 
     q_a: float = param(1.0e-4, doc="model A: Q_A = q_a I per step, m^2", gt=0.0)
     q_tilde: float = param(1.0e-5, doc="model B: white-noise acceleration density, m^2/s^3", gt=0.0)
+    gaussian_sum: GaussianSumSpec = param(
+        default_factory=GaussianSumSpec,
+        doc="a Gaussian sum of EKFs from the first range, for the mirror ambiguity of ranges",
+    )
 
 
 @config
@@ -238,6 +276,7 @@ class _Slap:
             dz=p.depth_offsets,
         ).build()
         ekf = RangeArrayEKF(p.target_model, p.sigma, p.ekf.q_a, p.ekf.q_tilde, p.period)
+        gsf = gaussian_sum(p.ekf.gaussian_sum, ekf)
         priors = [Estimate(0.0, t.prior, covariance_matrix(t.prior_cov)) for t in p.targets]
         deadline = p.deadline if p.deadline is not None else p.period / 2
         centre = FusionCentre(
@@ -251,6 +290,7 @@ class _Slap:
             p.compute_time,
             np.array(p.centre),
             p.kappa,
+            gsf,
         )
         return [*trackers, centre]
 
@@ -311,6 +351,14 @@ class _Slap:
         from etcsim.slap import figures
 
         return figures.draw(scenario, topology, signals, records, folder)
+
+
+def gaussian_sum(spec: GaussianSumSpec, ekf: RangeArrayEKF) -> GaussianSumFilter | None:
+    """The fusion centre's Gaussian-sum filter of `spec` around `ekf`; None for one point (the
+    plain EKF)."""
+    if spec.points == 1:
+        return None
+    return GaussianSumFilter(ekf, spec.points, spec.scale, spec.prune, spec.merge, spec.window)
 
 
 def _centre_steps(records, n: int) -> dict[str, np.ndarray]:

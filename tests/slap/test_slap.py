@@ -17,6 +17,7 @@ from etcsim.estimation.gaussian import Estimate
 from etcsim.estimation.range_array import RangeArrayEKF
 from etcsim.estimation.ranges import slant_range
 from etcsim.runner import simulate as run
+from etcsim.slap.mechanism import gaussian_sum
 from etcsim.slap.mpc import MpcSolution, SlapMpc
 from etcsim.slap.targets import DriftingTarget
 from etcsim.slap.tracker import rhs
@@ -93,9 +94,9 @@ def _lambdas(ekf, estimates, steps, period):
 
 
 def _reference(sc):
-    """Algorithm 5.1 as one synchronous loop on the same propagator, OCP, EKF and noise
-    streams: plan at t_k, apply plan[0] over [t_k, t_k+1) (within the trackers' boxes on v and
-    r), range and estimate at t_k+1."""
+    """Algorithm 5.1 as one synchronous loop on the same propagator, OCP, EKF (or Gaussian sum
+    of EKFs) and noise streams: plan at t_k, apply plan[0] over [t_k, t_k+1) (within the
+    trackers' boxes on v and r), range and estimate at t_k+1."""
     p, seeds = sc.params, SeedTree(sc.seed)
     targets, dz = p.target_paths(), p.depth_offsets
     n, q, ts = len(p.trackers), len(p.targets), p.period
@@ -103,8 +104,11 @@ def _reference(sc):
         p.mpc, p.limits, Ts=ts, sigma=p.sigma, r_star=p.r_star, model=p.target_model, dz=dz
     ).build()
     ekf = RangeArrayEKF(p.target_model, p.sigma, p.ekf.q_a, p.ekf.q_tilde, ts)
+    gsf = gaussian_sum(p.ekf.gaussian_sum, ekf)
     rngs = [[seeds.sensor_rng(i, a) for a in range(q)] for i in range(n)]
     estimates = [Estimate(0.0, t.prior, np.diag(t.prior_cov)) for t in p.targets]
+    mixtures = [None] * q  # with a Gaussian sum: split at the first ranges, until it settles
+    split = [gsf is None] * q
     z = np.array([tr.state for tr in p.trackers])
     states, means, inputs = [], [], []
     for k in range(int(round(sc.horizon / ts)) + 1):
@@ -118,11 +122,19 @@ def _reference(sc):
                     if d <= p.d_max:
                         rows.append((y, z[i, :2], dz[i, a]))
                 u = targets[a].velocity(estimates[a].t) if p.target_model == "A" else None
-                est = ekf.predict(estimates[a], t_k, u)
                 y = ekf.measurement(
                     t_k, [r[0] for r in rows], [r[1] for r in rows], [r[2] for r in rows]
                 )
-                estimates[a] = ekf.update(est, y).estimate
+                if split[a] and mixtures[a] is None:
+                    estimates[a] = ekf.update(ekf.predict(estimates[a], t_k, u), y).estimate
+                    continue
+                if mixtures[a] is None:
+                    split[a], mix = True, gsf.split(ekf.predict(estimates[a], t_k, u))
+                else:
+                    mix = gsf.predict(mixtures[a], t_k, u)
+                mix = gsf.reduce(gsf.update(mix, y))
+                mixtures[a] = None if gsf.settled(mix) else mix
+                estimates[a] = mix.leading
         states.append(z.copy())
         means.append([est.mean for est in estimates])
         velocities = np.array([t.velocity(t_k) for t in targets]) if p.target_model == "A" else None
@@ -215,6 +227,28 @@ def test_sim_2b_meets_the_test_bounds(full_runs):
     assert m["mean_abs_r"] < full_runs["slap_sim1_a"].summary["metrics"]["mean_abs_r"]
 
 
+# Seed 2 of Sim 2-B, 42 s: target 1's prior (-25, -20) lies across the trackers' line from the
+# truth (5, -5); the step at t = 40 s is the last acted on.
+SEED_2 = ["horizon=42", "slap.report.tail_start=20", "slap.report.t_check=40"]
+SEED_2 += ["slap.report.encircle_start=20"]
+
+
+def test_the_gaussian_sum_start_resolves_the_mirror_point_the_plain_ekf_keeps():
+    """Sim 2-B, seed 2 (spec 05 §7.2 S3): with the scenario's Gaussian-sum start PosErr(40 s)
+    (both targets) < 2 m and the mixture of each target settled to one EKF by then; with the
+    plain EKF (``points: 1``) target 1 stays near the mirror intersection, PosErr(40 s) > 20 m."""
+    sc = scenario("slap_sim2_b", *SEED_2, seed=2)
+    assert sc.params.ekf.gaussian_sum.points > 1
+    result = run(sc)
+    assert result.summary["metrics"]["pos_err_t100"] < 2.0
+    records = result.records
+    centre = records.filter(records.column("agent").to_numpy() == 3)
+    last = centre.filter(centre.column("step").to_numpy() == 20)
+    assert last.column("components_1").to_pylist() == last.column("components_2").to_pylist() == [1]
+    plain = run(scenario("slap_sim2_b", *SEED_2, "slap.ekf.gaussian_sum.points=1", seed=2))
+    assert plain.summary["metrics"]["pos_err_t100"] > 20.0
+
+
 def test_the_acoustic_channel_degrades_gracefully():
     """0.5-2.5 s delays, 10 % loss, a 1.5 s deadline: reports late and lost, commands late and
     lost, S1 kept by the trackers' limits, the estimate still converges."""
@@ -256,6 +290,11 @@ def test_info_prints_the_bounds_and_residuals(capsys):
         ("slap.deadline=2.0", "slap.deadline", "expected a value in (0, 2) s"),
         ("slap.targets.0.prior=[1, 2, 3]", "slap.targets.0.prior", "expected 2 numbers"),
         ("graph.edges=[[1, 2], [2, 3]]", "graph", "expected 2 agents"),
+        (
+            "slap.ekf.gaussian_sum={points: 3, scale: 1.5}",
+            "slap.ekf.gaussian_sum.scale",
+            "expected a value in (0, 1)",
+        ),
     ],
 )
 def test_bad_input_is_one_line_exit_2(capsys, override, key, expected):
