@@ -29,6 +29,7 @@ import numpy as np
 from etcsim.cpf.coordination import correction_speed
 from etcsim.cpf.vehicle import CORE, VehicleCore, core_index
 from etcsim.engine.behaviour import (
+    CompiledDerivative,
     LtiDynamics,
     Outgoing,
     Reset,
@@ -302,6 +303,7 @@ class CoordinationAgent(_Etc):
     ) -> None:
         self.k_c, self.mu = k_c, mu
         self._gamma = 0
+        self._compiled = None
         state = self._setup_etc(agent, 1, neighbours, weights, gamma0_all, etc)
         self.z0 = np.concatenate([[gamma0_all[agent]], state])
 
@@ -314,6 +316,17 @@ class CoordinationAgent(_Etc):
     def lti(self):
         """The tanh makes segments nonlinear."""
         return None
+
+    def compiled(self) -> CompiledDerivative | None:
+        """`derivative` compiled for a constant v_d (`etcsim.cpf.compiled`), else None."""
+        if self.speed.constant is None:
+            return None
+        if self._compiled is None:
+            from etcsim.cpf.compiled import coordination, pack_coordination
+
+            params = pack_coordination(self.speed.constant, self.k_c, self.mu, self.weights)
+            self._compiled = CompiledDerivative(coordination, params)
+        return self._compiled
 
     def derivative(self, t, z):
         """gamma' = v_d(gamma) + v_c; every estimate advances at v_d(gammahat)."""

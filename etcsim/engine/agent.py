@@ -223,32 +223,16 @@ class HybridAgent:
         else:
             s = sim.solver
             compiled = self._compiled(s)
+            tolerances = {"rtol": s.rtol, "atol": s.atol, "max_step": s.max_step or math.inf}
             try:
                 if compiled is not None and t_stop > t:
                     # numba loads with the first compiled segment (imports only where used).
                     from etcsim.engine.compiled import propagate_compiled
 
-                    seg = propagate_compiled(
-                        compiled,
-                        t,
-                        z,
-                        t_stop,
-                        exact,
-                        rtol=s.rtol,
-                        atol=s.atol,
-                        max_step=s.max_step or math.inf,
-                    )
+                    seg = propagate_compiled(compiled, t, z, t_stop, exact, **tolerances)
                 else:
                     seg = propagate_ode(
-                        b.derivative,
-                        t,
-                        z,
-                        t_stop,
-                        exact,
-                        rtol=s.rtol,
-                        atol=s.atol,
-                        method=s.method,
-                        max_step=s.max_step or math.inf,
+                        b.derivative, t, z, t_stop, exact, method=s.method, **tolerances
                     )
             except SolverError as exc:
                 raise exc.for_agent(self.index + 1) from None

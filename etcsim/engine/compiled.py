@@ -275,7 +275,7 @@ def propagate_compiled(
     rtol: float,
     atol: float,
     max_step: float = math.inf,
-):
+) -> Segment:
     """`etcsim.engine.integrate.propagate_ode` with RK45 stepped in compiled code.
 
     Parameters as `propagate_ode`'s, with the compiled right-hand side for `fun`; requires

@@ -134,24 +134,36 @@ def test_a_crossing_before_a_failure_ends_the_segment():
     np.testing.assert_allclose(seg(0.25), np.exp(-0.25), rtol=1e-9)
 
 
+def _run(name, compiled, *overrides):
+    return simulate(scenario(name, *overrides, f"solver.compiled={compiled}"))
+
+
 def _six_agent(name, compiled):
-    return simulate(scenario(name, "output.dt=0.01", f"solver.compiled={compiled}"))
+    return _run(name, compiled, "output.dt=0.01")
 
 
-def test_six_agent_events_agree_with_scipys_rk45(monkeypatch):
-    """§2.7 ETC-A: compiled (the default) and scipy's RK45 give the same events, their times
-    within 1e-9 s; the default really takes the compiled path. Periodic broadcasts: the same
-    event table."""
+@pytest.mark.parametrize(
+    ("name", "overrides"),
+    [("consensus_six_agents", ("output.dt=0.01",)), ("cpf_delay_coordination", ())],
+)
+def test_events_agree_with_scipys_rk45(name, overrides, monkeypatch):
+    """§2.7 ETC-A (sine model) and the Mission A coordination model (constant v_d): compiled
+    (the default) and scipy's RK45 give the same events, their times within 1e-9 s; the default
+    really takes the compiled path, on every segment."""
     calls = []
     real = engine_compiled.propagate_compiled
     monkeypatch.setattr(
         engine_compiled, "propagate_compiled", lambda *a, **k: calls.append(1) or real(*a, **k)
     )
-    fast, slow = (_six_agent("consensus_six_agents", flag) for flag in ("true", "false"))
+    fast, slow = (_run(name, flag, *overrides) for flag in ("true", "false"))
     assert len(calls) == fast.summary["solver"]["segments"] > 400
     for mine, ref in zip(broadcasts(fast), broadcasts(slow), strict=True):
         assert mine.size == ref.size
         np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-9)
+
+
+def test_periodic_broadcasts_give_the_same_event_table():
+    """Periodic broadcasts of the §2.7 network: the same event table on both paths."""
     fast, slow = (_six_agent("consensus_six_agents_periodic", flag) for flag in ("true", "false"))
     assert fast.events.equals(slow.events)
 
