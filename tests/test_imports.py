@@ -6,8 +6,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# networkx only builds generated graphs (`graph.generator`).
-HEAVY = ("matplotlib", "casadi", "networkx")
+# networkx only builds generated graphs (`graph.generator`); numba loads with the first compiled
+# segment and scipy.integrate with the first scipy-stepped one (an LTI run needs neither).
+HEAVY = ("matplotlib", "casadi", "networkx", "numba", "scipy.integrate")
 
 SNIPPET = """
 import sys
@@ -20,7 +21,8 @@ print(" ".join(m for m in {heavy!r} if m in sys.modules))
 
 
 def test_rendezvous_run_loads_no_plotting_or_casadi():
-    """Loading and simulating the rendezvous scenario imports no matplotlib, CasADi, networkx."""
+    """Loading and simulating the rendezvous scenario imports no matplotlib, CasADi, networkx,
+    numba or scipy.integrate."""
     code = SNIPPET.format(path=str(ROOT / "scenarios" / "rendezvous.yaml"), heavy=HEAVY)
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT

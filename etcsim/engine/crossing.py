@@ -125,8 +125,7 @@ def _clearly_quiet(row: list[float]) -> bool:
 
 def _all_clearly_quiet(values: np.ndarray) -> bool:
     """`_clearly_quiet` of every row at once, in array operations for long rows."""
-    bend = np.abs(values[:, :-2] - 2.0 * values[:, 1:-1] + values[:, 2:]).max(axis=1)
-    return bool((values.max(axis=1) + _MARGIN * bend < 0.0).all())
+    return bool(clearly_quiet_stretches(values[:, None, :])[0])
 
 
 def clearly_quiet_stretches(values: np.ndarray) -> np.ndarray:
