@@ -8,6 +8,7 @@ import threading
 import time
 
 import casadi as ca
+import numpy as np
 import pytest
 
 from etcsim import cli
@@ -91,18 +92,21 @@ def test_ctrl_c_in_an_mpc_solve_stops_the_cpf_run(monkeypatch, tmp_path, capsys)
 
 
 def test_ctrl_c_on_a_long_consensus_run_is_one_line(tmp_path):
-    """SIGINT to a running process: exit 130, one line on stderr, no traceback."""
+    """SIGINT to a running process, at ten instants through its first compiled segments
+    (numba's dispatch turned one that landed there into a SystemError, exit 1): exit 130, one
+    line on stderr, no traceback."""
     out = tmp_path / "run"
     args = ["run", str(SCENARIOS / "consensus_six_agents.yaml"), "--out", str(out)]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "etcsim", *args, "--set", "horizon=10000"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    time.sleep(3.0)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130
-    assert err.splitlines() == ["error: interrupted; no run folder written"]
-    assert not out.exists()
+    for delay in np.linspace(1.0, 2.8, 10):
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "etcsim", *args, "--set", "horizon=10000"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 130, f"SIGINT after {delay:.1f} s: {err}"
+        assert err.splitlines() == ["error: interrupted; no run folder written"]
+        assert not out.exists()

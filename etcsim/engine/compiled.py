@@ -37,6 +37,7 @@ from etcsim.engine.behaviour import CompiledDerivative, Trigger
 from etcsim.engine.crossing import CrossingScan, clearly_quiet_stretches, suspect_windows
 from etcsim.engine.integrate import Segment
 from etcsim.errors import SolverError
+from etcsim.interrupts import call_interruptibly
 
 __all__ = ["RHS_SIGNATURE", "DenseSteps", "dormand_prince", "propagate_compiled"]
 
@@ -78,6 +79,8 @@ _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 
 # Status codes of `dormand_prince`.
 OK, TOO_SMALL_STEP, NON_FINITE_START = 0, 1, 2
+# Steps of the first chunk of a segment, doubling up to the last (`propagate_compiled`).
+_FIRST_CHUNK, _MAX_CHUNK = 16, 4096
 
 # Check points of a step as fractions of it (those of the scipy path) and the powers
 # x, x^2, x^3, x^4 of the interior and end ones, for y_old + h Q p(x).
@@ -92,13 +95,6 @@ def _rms(x, scale):
         v = x[i] / scale[i]
         total += v * v
     return math.sqrt(total / x.size)
-
-
-@njit(cache=True)
-def _grown(a, size):
-    out = np.empty((size, *a.shape[1:]))
-    out[: a.shape[0]] = a
-    return out
 
 
 @njit(cache=True)
@@ -121,51 +117,63 @@ def _initial_step(rhs, params, t0, y0, f0, t_bound, max_step, rtol, atol):
 
 
 @njit(
-    types.Tuple((_VECTOR, _MATRIX, _TENSOR, types.int64, types.int64))(
+    types.Tuple(
+        (_VECTOR, _MATRIX, _TENSOR, _VECTOR, _VECTOR, types.float64, types.int64, types.int64)
+    )(
         _RHS,
         _VECTOR,
         types.float64,
         _VECTOR,
+        _VECTOR,
         types.float64,
         types.float64,
         types.float64,
         types.float64,
+        types.float64,
+        types.int64,
     ),
     cache=True,
 )
-def dormand_prince(rhs, params, t0, y0, t_bound, rtol, atol, max_step):
-    """Every RK45 step from `t0` to `t_bound` of dy/dt given by ``rhs(t, y, params, dy)``.
+def dormand_prince(rhs, params, t0, y0, f0, h_abs, t_bound, rtol, atol, max_step, max_steps):
+    """Up to `max_steps` RK45 steps from `t0` toward `t_bound` of dy/dt = ``rhs(t, y, params,
+    dy)``, from the solver's state between steps: y0, its derivative f0 and the proposed step
+    size h_abs, as a previous call returned them (which it continues exactly); ``h_abs = 0``
+    starts afresh, with f0 evaluated and scipy's initial step (f0's values unused).
 
     Returns
     -------
     ts : ndarray, shape (m + 1,)
-        Step boundaries, ``ts[0] = t0``; ``ts[-1] = t_bound`` unless the solver failed there.
+        Step boundaries, ``ts[0] = t0``.
     y_old : ndarray, shape (m, n)
         The state at the start of each step.
     Q : ndarray, shape (m, n, 4)
         Each step's interpolant ``y_old + h Q [x, x^2, x^3, x^4]``, ``x = (t - t_old) / h``.
+    y, f : ndarray, shape (n,)
+        The state and its derivative at ``ts[-1]``.
+    h_abs : float
+        The next proposed step size.
     nfev : int
         Right-hand side evaluations.
     status : int
-        `OK`, `TOO_SMALL_STEP` (the step size underflowed at ``ts[-1]``) or
-        `NON_FINITE_START` (the derivative at `t0` is not finite; no step).
+        `OK`; `TOO_SMALL_STEP`: the step size underflowed at ``ts[-1]``; `NON_FINITE_START`:
+        the derivative at a fresh start is not finite (no step).
     """
     n = y0.size
-    capacity = 64
-    ts = np.empty(capacity + 1)
-    y_old = np.empty((capacity, n))
-    Q = np.empty((capacity, n, 4))
+    f, nfev = f0.copy(), 0
+    if h_abs == 0.0:
+        rhs(t0, y0, params, f)
+        if not np.all(np.isfinite(f)):
+            no_steps, no_q = np.empty((0, n)), np.empty((0, n, 4))
+            return np.full(1, t0), no_steps, no_q, y0.copy(), f, 0.0, 1, NON_FINITE_START
+        h_abs = _initial_step(rhs, params, t0, y0, f, t_bound, max_step, rtol, atol)
+        nfev = 2
+    ts = np.empty(max_steps + 1)
+    y_old = np.empty((max_steps, n))
+    Q = np.empty((max_steps, n, 4))
     ts[0] = t0
-    f = np.empty(n)
-    rhs(t0, y0, params, f)
-    nfev = 1
-    if not np.all(np.isfinite(f)):
-        return ts[:1].copy(), y_old[:0].copy(), Q[:0].copy(), nfev, NON_FINITE_START
-    h_abs = _initial_step(rhs, params, t0, y0, f, t_bound, max_step, rtol, atol)
-    nfev += 1
     K = np.empty((_STAGES + 1, n))
-    t, y, m = t0, y0.copy(), 0
-    while t < t_bound:
+    t, y, m, status = t0, y0.copy(), 0, OK
+    while t < t_bound and m < max_steps:
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         if h_abs > max_step:
             h_abs = max_step
@@ -174,7 +182,8 @@ def dormand_prince(rhs, params, t0, y0, t_bound, rtol, atol, max_step):
         rejected = False
         while True:
             if h_abs < min_step:
-                return ts[: m + 1].copy(), y_old[:m].copy(), Q[:m].copy(), nfev, TOO_SMALL_STEP
+                status = TOO_SMALL_STEP
+                break
             t_new = min(t + h_abs, t_bound)
             h = t_new - t
             h_abs = abs(h)
@@ -210,17 +219,14 @@ def dormand_prince(rhs, params, t0, y0, t_bound, rtol, atol, max_step):
             factor = _SAFETY * error_norm**_EXPONENT
             h_abs *= factor if factor > _MIN_FACTOR else _MIN_FACTOR
             rejected = True
-        if m == capacity:
-            capacity *= 2
-            ts = _grown(ts, capacity + 1)
-            y_old = _grown(y_old, capacity)
-            Q = _grown(Q, capacity)
+        if status != OK:
+            break
         y_old[m] = y
         Q[m] = K.T @ _P
         ts[m + 1] = t_new
         m += 1
         t, y, f = t_new, y_new, f_new
-    return ts[: m + 1].copy(), y_old[:m].copy(), Q[:m].copy(), nfev, OK
+    return ts[: m + 1].copy(), y_old[:m].copy(), Q[:m].copy(), y, f, h_abs, nfev, status
 
 
 class DenseSteps:
@@ -234,6 +240,17 @@ class DenseSteps:
 
     def __init__(self, bounds, t_old, h, y_old, Q) -> None:
         self.bounds, self.t_old, self.h, self.y_old, self.Q = bounds, t_old, h, y_old, Q
+
+    @classmethod
+    def joined(cls, parts: list[DenseSteps]) -> DenseSteps:
+        """Consecutive parts as one solution (each part starts where the previous one ends)."""
+        if len(parts) == 1:
+            return parts[0]
+        bounds = np.concatenate([parts[0].bounds[:1], *(p.bounds[1:] for p in parts)])
+        fields = [
+            np.concatenate([getattr(p, f) for p in parts]) for f in ("t_old", "h", "y_old", "Q")
+        ]
+        return cls(bounds, *fields)
 
     def step(self, k: int) -> DenseSteps:
         """Step `k` alone (for the root finding of `CrossingScan`)."""
@@ -279,45 +296,72 @@ def propagate_compiled(
     """`etcsim.engine.integrate.propagate_ode` with RK45 stepped in compiled code.
 
     Parameters as `propagate_ode`'s, with the compiled right-hand side for `fun`; requires
-    ``t_end > t0``.
+    ``t_end > t0``. The steps come in chunks of `_FIRST_CHUNK` steps, doubling up to
+    `_MAX_CHUNK`, each checked before the next is computed: a crossing soon after `t0` costs a
+    few steps beyond it, not the whole span to `t_end`.
     """
-    ts, y_old, Q, nfev, status = dormand_prince(
-        compiled.rhs,
-        compiled.params,
-        float(t0),
-        np.ascontiguousarray(z0, dtype=float),
-        float(t_end),
-        float(rtol),
-        float(atol),
-        float(max_step),
-    )
-    if status == NON_FINITE_START:
-        raise SolverError(t0, "RK45", "non-finite right-hand side")
-    h = np.diff(ts)
-    dense = DenseSteps(ts, ts[:-1], h, y_old, Q)
-    seg = Segment(t0, float(ts[-1]), None, dense, triggers, nfev=nfev)
-    if triggers and h.size:
-        _first_crossing(seg, dense, z0)
-    if status == TOO_SMALL_STEP and seg.which is None:
-        raise SolverError(float(ts[-1]), "RK45", _failure(compiled, ts[-1], z0, y_old, Q, h))
+    rhs, params = compiled.rhs, compiled.params
+    t0, t_end, rtol, atol, max_step = map(float, (t0, t_end, rtol, atol, max_step))
+    y = np.ascontiguousarray(z0, dtype=float)
+    f, h_abs = np.empty_like(y), 0.0
+    seg = Segment(t0, t0, None, None, triggers)
+    g = _at_instant(triggers, t0, y)
+    parts, t, chunk = [], t0, _FIRST_CHUNK
+    while True:
+        # A SIGINT handled inside numba's dispatch of the call left an exception set there
+        # (a SystemError, not a KeyboardInterrupt): note it, raise once the call returns.
+        ts, y_old, Q, y, f, h_abs, nfev, status = call_interruptibly(
+            dormand_prince, rhs, params, t, y, f, h_abs, t_end, rtol, atol, max_step, chunk
+        )
+        if status == NON_FINITE_START:
+            raise SolverError(t0, "RK45", "non-finite right-hand side")
+        seg.nfev += nfev
+        part = DenseSteps(ts, ts[:-1], np.diff(ts), y_old, Q)
+        if part.h.size:
+            parts.append(part)
+            if triggers:
+                g = _first_crossing(seg, part, g)
+                if seg.which is not None:
+                    break
+        t = float(ts[-1])
+        if status != OK or t >= t_end:
+            break
+        chunk = min(2 * chunk, _MAX_CHUNK)
+    if seg.which is None:
+        seg.t1 = t
+        if status == TOO_SMALL_STEP:
+            raise SolverError(t, "RK45", _failure(compiled, t, y))
+    seg.evaluate = DenseSteps.joined(parts) if parts else _constant(z0)
     return seg
 
 
-def _first_crossing(seg, dense: DenseSteps, z0: np.ndarray) -> None:
-    """Check every step of `seg` (module docstring); cut `seg` at the first crossing."""
-    triggers, ts, h = seg.triggers, dense.bounds, dense.h
+def _at_instant(triggers: Sequence[Trigger], t: float, z: np.ndarray) -> np.ndarray:
+    """Every trigger at one instant, shape (len(triggers),)."""
+    return np.array([float(trig.g(np.array([t]), z[:, None])[0]) for trig in triggers])
+
+
+def _constant(z0: np.ndarray):
+    value = np.array(z0, dtype=float)
+    return lambda t: value.copy() if np.ndim(t) == 0 else np.repeat(value[:, None], np.size(t), 1)
+
+
+def _first_crossing(seg: Segment, part: DenseSteps, g_start: np.ndarray) -> np.ndarray:
+    """Check every step of `part` (module docstring), the triggers being `g_start` at its
+    start; at the first crossing set ``seg.t1`` and ``seg.which`` and cut `part` there. Returns
+    the triggers at the end of `part`."""
+    triggers, ts, h = seg.triggers, part.bounds, part.h
     m, n_trig = h.size, len(triggers)
     times = ts[:-1, None] + h[:, None] * _CHECKS
     times[:, -1] = ts[1:]
     # (n, m, 4): every step's interpolant at its interior and end check points.
-    states = dense.y_old.T[:, :, None] + h[None, :, None] * (dense.Q @ _CHECK_POWERS).transpose(
+    states = part.y_old.T[:, :, None] + h[None, :, None] * (part.Q @ _CHECK_POWERS).transpose(
         1, 0, 2
     )
     flat = states.reshape(states.shape[0], -1)
     samples = np.empty((n_trig, m, _CHECKS.size))
     for j, trig in enumerate(triggers):
         samples[j, :, 1:] = np.asarray(trig.g(times[:, 1:].reshape(-1), flat)).reshape(m, 4)
-        samples[j, 0, 0] = float(trig.g(np.array([seg.t0]), z0[:, None])[0])
+    samples[:, 0, 0] = g_start
     samples[:, 1:, 0] = samples[:, :-1, -1]
     quiet = clearly_quiet_stretches(samples)
     starts_high = samples[:, :, 0].max(axis=0) >= 0.0
@@ -328,26 +372,26 @@ def _first_crossing(seg, dense: DenseSteps, z0: np.ndarray) -> None:
         windows = suspect_windows(step)
         if not windows:
             continue
-        scan = CrossingScan(triggers, times[k], windows, step, dense.step(k))
+        scan = CrossingScan(triggers, times[k], windows, step, part.step(k))
         found = scan.first_crossing()
         seg.nfev += scan.nfev
         seg.n_roots += scan.n_roots
         seg.n_maxima += scan.n_maxima
         if found is not None:
             seg.t1, seg.which = found
-            bounds = ts[: k + 2].copy()
-            bounds[-1] = seg.t1
-            sl = slice(0, k + 1)
-            seg.evaluate = DenseSteps(bounds, ts[:-1][sl], h[sl], dense.y_old[sl], dense.Q[sl])
-            return
+            part.bounds = ts[: k + 2].copy()
+            part.bounds[-1] = seg.t1
+            part.t_old, part.h = part.t_old[: k + 1], part.h[: k + 1]
+            part.y_old, part.Q = part.y_old[: k + 1], part.Q[: k + 1]
+            break
+    return samples[:, -1, -1]
 
 
-def _failure(compiled, t, z0, y_old, Q, h) -> str:
-    """Why the compiled solver stopped at `t`: a non-finite derivative, or an underflowing step
-    with the size of the state (as the scipy path reports it)."""
-    y = y_old[-1] + h[-1] * Q[-1].sum(axis=1) if h.size else z0
+def _failure(compiled: CompiledDerivative, t: float, y: np.ndarray) -> str:
+    """Why the compiled solver stopped at `t` in state `y`: a non-finite derivative, or an
+    underflowing step with the size of the state (as the scipy path reports it)."""
     dz = np.empty(y.size)
-    compiled.rhs(float(t), np.ascontiguousarray(y), compiled.params, dz)
+    compiled.rhs(t, y, compiled.params, dz)
     if not np.isfinite(dz).all():
         return "non-finite right-hand side"
     largest = np.abs(y).max()

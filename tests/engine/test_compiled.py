@@ -56,13 +56,19 @@ def _scipy_steps(t_end, max_step=math.inf):
     return np.array(times), dense, solver.nfev
 
 
+def _steps(t_end, max_step=math.inf, max_steps=10**6):
+    """All compiled steps of `_forced_decay` from (0, Z0) in one call, and the evaluations."""
+    out = dormand_prince(
+        _forced_decay, P, 0.0, Z0, np.empty(3), 0.0, t_end, RTOL, ATOL, max_step, max_steps
+    )
+    return out, out[-2]
+
+
 @pytest.mark.parametrize("max_step", [math.inf, 0.05])
 def test_dormand_prince_takes_scipys_steps(max_step):
     """Same steps as scipy's RK45 (count, boundaries to 1e-6 of a step), same right-hand-side
     count, and the same solution inside every step (to 1e-10, rtol being 1e-9)."""
-    ts, y_old, Q, nfev, status = dormand_prince(
-        _forced_decay, P, 0.0, Z0, 5.0, RTOL, ATOL, max_step
-    )
+    (ts, y_old, Q, _, _, _, _, status), nfev = _steps(5.0, max_step)
     ref_ts, ref_dense, ref_nfev = _scipy_steps(5.0, max_step)
     assert status == engine_compiled.OK
     assert ts.size == ref_ts.size and ts.size > 20
@@ -73,6 +79,29 @@ def test_dormand_prince_takes_scipys_steps(max_step):
     reference = np.column_stack([ref_dense[np.searchsorted(ref_ts, t) - 1](t) for t in probe])
     np.testing.assert_allclose(dense(probe), reference, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(dense(probe[7]), reference[:, 7], rtol=1e-10, atol=1e-12)
+
+
+def test_chunks_continue_one_pass_exactly(monkeypatch):
+    """Steps taken 7 at a time from the returned state are the one-pass steps, bit for bit,
+    and a segment cut into chunks of 1, 2, 4, .. steps crosses at the same instant."""
+    (ts, y_old, Q, *_), _ = _steps(5.0)
+    t, y, f, h_abs, parts = 0.0, Z0, np.empty(3), 0.0, []
+    while t < 5.0:
+        part = dormand_prince(_forced_decay, P, t, y, f, h_abs, 5.0, RTOL, ATOL, math.inf, 7)
+        _, _, _, y, f, h_abs, _, _ = part
+        t = part[0][-1]
+        parts.append(part)
+    assert np.array_equal(np.concatenate([ts[:1], *(p[0][1:] for p in parts)]), ts)
+    assert np.array_equal(np.concatenate([p[1] for p in parts]), y_old)
+    assert np.array_equal(np.concatenate([p[2] for p in parts]), Q)
+    trig = Trigger("level", lambda t, z: 0.6 - z[0])
+    compiled = CompiledDerivative(_forced_decay, P)
+    whole = propagate_compiled(compiled, 0.0, Z0, 5.0, [trig], rtol=RTOL, atol=ATOL)
+    monkeypatch.setattr(engine_compiled, "_FIRST_CHUNK", 1)
+    chunked = propagate_compiled(compiled, 0.0, Z0, 5.0, [trig], rtol=RTOL, atol=ATOL)
+    assert chunked.t1 == whole.t1 and chunked.which == whole.which == 0
+    probe = np.linspace(0.0, whole.t1, 50)
+    assert np.array_equal(chunked(probe), whole(probe))
 
 
 def test_crossing_instant_agrees_with_the_scipy_path():
@@ -91,7 +120,7 @@ def test_an_excursion_inside_one_step_is_not_missed():
     """g > 0 only on a stretch of a tenth of a step, between the check points at 1/4 and 1/2
     of the step: every sample is negative, rule 1 flags the window, and the crossing is found
     at its exact instant (a sign test at the samples would miss it)."""
-    ts = dormand_prince(_forced_decay, P, 0.0, Z0, 5.0, RTOL, ATOL, math.inf)[0]
+    ts = _steps(5.0)[0][0]
     k = ts.size // 2
     h = ts[k + 1] - ts[k]
     centre, half = ts[k] + 0.375 * h, 0.05 * h

@@ -51,7 +51,8 @@ def scipy_steps() -> tuple[float, int]:
 
 def compiled_steps() -> tuple[float, int]:
     start = time.perf_counter()
-    ts = dormand_prince(compiled_rhs, P, 0.0, Z0, T_END, RTOL, ATOL, math.inf)[0]
+    f0 = np.empty(N)
+    ts = dormand_prince(compiled_rhs, P, 0.0, Z0, f0, 0.0, T_END, RTOL, ATOL, math.inf, 10**6)[0]
     return time.perf_counter() - start, ts.size - 1
 
 
