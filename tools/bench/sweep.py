@@ -1,8 +1,10 @@
 """Sweep benchmark: a 24-point coordination-model CPF sweep with 1 and with 2 workers.
 
 Eight thresholds times three delays of ``scenarios/cpf_delay_coordination.yaml`` run in fresh
-sweep folders, side by side in one process: wall time of each and the speed-up. Both use the
-spawn process pool, so worker start-up is counted in both. Goal: >= 1.8x on 2 cores.
+sweep folders, side by side in one process: wall time of each and the speed-up. One worker runs
+the points in this process; more use the spawn process pool, whose workers' start-up (imports,
+numba's cached code) is counted. Both include the serial planning and the sweep charts.
+Goal: >= 1.8x on 2 cores.
 
     python tools/bench/sweep.py [--workers 1 2] [--dask]
 """
