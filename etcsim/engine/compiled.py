@@ -331,18 +331,14 @@ def propagate_compiled(
         seg.t1 = t
         if status == TOO_SMALL_STEP:
             raise SolverError(t, "RK45", _failure(compiled, t, y))
-    seg.evaluate = DenseSteps.joined(parts) if parts else _constant(z0)
+    # Here at least one step was taken: a failure before any raised above.
+    seg.evaluate = DenseSteps.joined(parts)
     return seg
 
 
 def _at_instant(triggers: Sequence[Trigger], t: float, z: np.ndarray) -> np.ndarray:
     """Every trigger at one instant, shape (len(triggers),)."""
     return np.array([float(trig.g(np.array([t]), z[:, None])[0]) for trig in triggers])
-
-
-def _constant(z0: np.ndarray):
-    value = np.array(z0, dtype=float)
-    return lambda t: value.copy() if np.ndim(t) == 0 else np.repeat(value[:, None], np.size(t), 1)
 
 
 def _first_crossing(seg: Segment, part: DenseSteps, g_start: np.ndarray) -> np.ndarray:
