@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -30,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
+from processes import etcsim_run, timed
 
 from etcsim.analysis.metrics import broadcast_times
 from etcsim.consensus.mechanism import resolve_gains
@@ -87,23 +87,16 @@ def write_problem(path: Path, run, horizon: float) -> None:
     )
 
 
-def timed(command: list[str]) -> float:
-    start = time.perf_counter()
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - start
-
-
 def whole_processes(ref, repeat, first) -> None:
     n, ref_times = ref.topology.n, broadcast_times(ref.events, ref.topology.n)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         problem, peer_out, folder = tmp / "problem.npz", tmp / "peer.npz", tmp / "run"
         write_problem(problem, ref, ref.scenario.horizon)
-        etcsim = [sys.executable, "-m", "etcsim", "run", str(SCENARIO), "--out", str(folder)]
         peer = [sys.executable, str(HERE / "consensus_peer.py"), str(problem), str(peer_out)]
         walls = {"etcsim run (whole process)": [], "peer: numpy RK4 1 ms (process)": []}
         for _ in range(repeat):
-            walls["etcsim run (whole process)"].append(timed(etcsim))
+            walls["etcsim run (whole process)"].append(etcsim_run(SCENARIO, folder))
             walls["peer: numpy RK4 1 ms (process)"].append(timed(peer))
         events = pq.read_table(folder / "events.parquet")
         got = np.load(peer_out)

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from processes import etcsim_run, timed
 
 from etcsim.threads import limit_threads
 
@@ -39,18 +39,7 @@ ACCEPTANCE_GOAL = 25 * 60.0
 def _wall(name: str) -> float:
     """Wall time of one ``etcsim run`` process of scenario `name`, s."""
     with tempfile.TemporaryDirectory() as tmp:
-        command = [
-            sys.executable,
-            "-m",
-            "etcsim",
-            "run",
-            str(ROOT / "scenarios" / f"{name}.yaml"),
-            "--out",
-            str(Path(tmp) / name),
-        ]
-        start = time.perf_counter()
-        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-        return time.perf_counter() - start
+        return etcsim_run(ROOT / "scenarios" / f"{name}.yaml", Path(tmp) / name)
 
 
 def main() -> None:
@@ -77,10 +66,7 @@ def main() -> None:
     if args.acceptance:
         with tempfile.TemporaryDirectory() as tmp:
             tool = ROOT / "tools" / "acceptance" / "dec.py"
-            command = [sys.executable, str(tool), "--workers", "2", "--out", tmp]
-            start = time.perf_counter()
-            subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-            wall = time.perf_counter() - start
+            wall = timed([sys.executable, str(tool), "--workers", "2", "--out", tmp])
         label = "tools/acceptance/dec.py, 2 workers"
         goal = ACCEPTANCE_GOAL
         print(f"{label:52s} {1:5d} {wall:9.2f} {wall:7.2f} {goal:7.1f} {wall / goal:6.2f}")

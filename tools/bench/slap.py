@@ -21,12 +21,11 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import subprocess
-import sys
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
+
+from processes import etcsim_run
 
 from etcsim.threads import limit_threads
 
@@ -63,18 +62,7 @@ def _run(name: str) -> Timing:
     """Run scenario `name` as one ``etcsim run`` process; its wall time and MPC metrics."""
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / name
-        command = [
-            sys.executable,
-            "-m",
-            "etcsim",
-            "run",
-            str(ROOT / "scenarios" / f"{name}.yaml"),
-            "--out",
-            str(folder),
-        ]
-        start = time.perf_counter()
-        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-        wall = time.perf_counter() - start
+        wall = etcsim_run(ROOT / "scenarios" / f"{name}.yaml", folder)
         metrics = json.loads((folder / "summary.json").read_text())["metrics"]
     return Timing(
         wall,
