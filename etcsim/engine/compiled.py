@@ -3,16 +3,18 @@
 `dormand_prince` takes the steps of `scipy.integrate.RK45` (the same initial-step rule, step
 control with safety 0.9 and factors 0.2 and 10, no growth after a rejection, RMS error norm,
 quartic dense output) in numba-compiled code on a numba right-hand side, so a step costs a few
-microseconds instead of scipy's ~40 us of Python and small-array numpy calls. It returns every
-step of the segment, ``t0`` to ``t_bound``, as arrays; triggers are not evaluated inside.
+microseconds instead of scipy's ~40 us of Python and small-array numpy calls. It returns a run
+of steps as arrays, and the solver's state after them, from which a later call continues exactly;
+triggers are not evaluated inside.
 
-`propagate_compiled` then checks all steps at once: each step's interpolant at the five check
-points of `etcsim.engine.integrate` (both ends and three interior points), every trigger on all
-of them in one vectorised call, and the rule-1 bound of `etcsim.engine.crossing` in array
-operations; only the steps that bound does not clear go through `suspect_windows` and
-`CrossingScan`, in time order, up to the first crossing. The guarantee of `etcsim.engine.crossing`
-holds as on the scipy path (the same samples per step and the same rule). Steps computed after the
-first crossing are discarded: at a few microseconds each, cheaper than a Python call per step.
+`propagate_compiled` steps a segment in chunks (16 steps, doubling up to 4096) and checks each
+chunk's steps at once: each step's interpolant at the five check points of
+`etcsim.engine.integrate` (both ends and three interior points), every trigger on all of them in
+one vectorised call, and the rule-1 bound of `etcsim.engine.crossing` in array operations; only
+the steps that bound does not clear go through `suspect_windows` and `CrossingScan`, in time
+order, up to the first crossing. The guarantee of `etcsim.engine.crossing` holds as on the scipy
+path (the same samples per step and the same rule). Steps of the chunk after the first crossing
+are discarded: at a few microseconds each, cheaper than a Python call per step.
 
 The arithmetic is scipy's algorithm, not its bits: stages and norms are summed in compiled loops
 and the model's functions come from the compiled libm, so states differ from scipy's in the last
