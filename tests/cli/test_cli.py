@@ -23,6 +23,7 @@ def test_run_writes_the_run_folder(tmp_run):
     proc = _etcsim("run", str(SCENARIOS / "rendezvous.yaml"), "--out", str(tmp_run), "--plot")
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in tmp_run.iterdir()) == [
+        ".etcsim-run",
         "estimates.parquet",
         "events.parquet",
         "figures",
