@@ -69,17 +69,34 @@ class ZenoError(SchedulingError):
     span : float
         0 for refires at one instant; else the simulated time, in seconds, over which `count`
         firings accumulated (inter-event times shrinking towards an accumulation point).
+    projected : float
+        0, or the firings that the rate over `span`, scaled by the threshold's decay, projects
+        to the horizon (more than ``solver.max_ticks``).
     """
 
     def __init__(
-        self, agent: int, t: float, trigger: str, value: float, count: int, span: float = 0.0
+        self,
+        agent: int,
+        t: float,
+        trigger: str,
+        value: float,
+        count: int,
+        span: float = 0.0,
+        projected: float = 0.0,
     ) -> None:
         # simpy re-raises a process's exception as type(exc)(*exc.args): keep args complete.
-        super().__init__(agent, t, trigger, value, count, span)
+        super().__init__(agent, t, trigger, value, count, span, projected)
         self.agent, self.t, self.trigger, self.value, self.count = agent, t, trigger, value, count
-        self.span = span
+        self.span, self.projected = span, projected
 
     def __str__(self) -> str:
+        if self.projected > 0:
+            return (
+                f"error: zeno: agent {self.agent} fired trigger '{self.trigger}' {self.count} "
+                f"times within {self.span:.3g} s up to t={self.t:.12g} s; at that rate, growing "
+                f"as the threshold decays, it would fire {self.projected:.3g} times by the "
+                "horizon, more than solver.max_ticks (accumulating events)"
+            )
         if self.span > 0:
             return (
                 f"error: zeno: agent {self.agent} fired trigger '{self.trigger}' {self.count} "

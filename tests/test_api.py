@@ -79,6 +79,24 @@ def test_errors_are_the_one_line_classes_with_file_and_key():
         etcsim.run("rendezvous", plot=True)
 
 
+@pytest.mark.parametrize(
+    ("overrides", "key", "match"),
+    [
+        (["rendezvous.gain=2"], "", "expected a mapping {'key.path': value}, found list"),
+        ({"rendezvous.gain": object()}, "rendezvous.gain", "found object <object"),
+        ({"rendezvous.gain": {1, 2}}, "rendezvous.gain", "found set {1, 2}"),
+    ],
+    ids=["list_of_strings", "object", "set"],
+)
+def test_overrides_of_the_wrong_kind_are_scenario_errors(overrides, key, match):
+    """Overrides that are not a mapping of YAML values raise `ScenarioError` (exit 2 in the
+    CLI), naming the override, not AttributeError or TypeError."""
+    with pytest.raises(etcsim.ScenarioError) as info:
+        etcsim.load("rendezvous", overrides=overrides)
+    assert info.value.file == "<overrides>" and info.value.key == key
+    assert match in info.value.message
+
+
 def test_a_loaded_scenario_runs_as_is():
     sc = etcsim.load("rendezvous", overrides={"horizon": 2.0})
     assert etcsim.run(sc).summary["t_end"] == 2.0

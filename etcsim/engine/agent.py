@@ -37,6 +37,7 @@ import simpy
 from etcsim.engine.behaviour import Behaviour, CompiledDerivative, Reset, TickGrid
 from etcsim.engine.channel import Delivery
 from etcsim.engine.integrate import LtiPropagator, Segment, propagate_ode
+from etcsim.engine.zeno import projected_firings
 from etcsim.errors import SchedulingError, SolverError, ZenoError
 
 __all__ = ["HybridAgent", "Priority", "Wake"]
@@ -95,6 +96,7 @@ class HybridAgent:
         self._last_seq: dict[tuple[int, str], int] = {}
         self._fired: dict[int, tuple[float, int]] = {}
         self._bursts: dict[int, deque] = {}
+        self._checked: dict[int, int] = {}
         triggers = behaviour.triggers
         self._exact = [k for k, tr in enumerate(triggers) if tr.mode == "exact"]
         self._sampled = [k for k, tr in enumerate(triggers) if tr.mode == "sampled"]
@@ -330,7 +332,9 @@ class HybridAgent:
             z = self._apply(t, b.on_trigger(t, z, b.triggers[fire].name), "trigger")
 
     def _count_firing(self, t: float, z: np.ndarray, k: int) -> None:
-        """Zeno guards: refires at one instant, and firings accumulating in a short window."""
+        """Zeno guards: refires at one instant, firings accumulating in a short window, and a
+        firing rate that, projected to the horizon with the threshold's decay
+        (`etcsim.engine.zeno.projected_firings`), exceeds ``solver.max_ticks`` firings."""
         solver = self.sim.solver
         t_last, count = self._fired.get(k, (-math.inf, 0))
         count = count + 1 if t - t_last <= solver.zeno_window else 1
@@ -342,9 +346,18 @@ class HybridAgent:
             return  # a sampled trigger fires at most once per check: periodic, not Zeno
         recent = self._bursts.setdefault(k, deque(maxlen=solver.zeno_burst))
         recent.append(t)
-        if len(recent) == solver.zeno_burst and t - recent[0] <= solver.zeno_burst_window:
+        if len(recent) < solver.zeno_burst:
+            return
+        span = t - recent[0]
+        if span <= solver.zeno_burst_window:
             value = float(trig.g(t, z))
-            raise ZenoError(self.index + 1, t, trig.name, value, len(recent), t - recent[0])
+            raise ZenoError(self.index + 1, t, trig.name, value, len(recent), span)
+        self._checked[k] = checked = self._checked.get(k, 0) + 1
+        if checked % solver.zeno_burst == 0:  # once per burst of firings: the projection's cost
+            projected = projected_firings((len(recent) - 1) / span, t, self.sim.t_end, trig.scale)
+            if projected > solver.max_ticks:
+                value = float(trig.g(t, z))
+                raise ZenoError(self.index + 1, t, trig.name, value, len(recent), span, projected)
 
     def _accept(self, delivery: Delivery) -> bool:
         msg = delivery.msg

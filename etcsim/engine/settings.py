@@ -60,7 +60,10 @@ class SolverSpec:
         1e-3, doc="window of simulated time for accumulating firings (Zeno), in s", gt=0.0
     )
     max_ticks: float = param(
-        1e7, doc="most instants of any periodic grid (ticks, sampling) over the horizon", gt=0.0
+        1e7,
+        doc="most instants of any periodic grid (ticks, sampling), segments of one agent, and "
+        "firings of one exact trigger projected from its recent rate, over the horizon",
+        gt=0.0,
     )
 
 

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Covariance", "check_covariance", "covariance_matrix"]
+__all__ = ["COVARIANCE_MAX", "Covariance", "check_covariance", "covariance_matrix"]
+
+COVARIANCE_MAX = 1e30
+"""The largest covariance entry accepted: a standard deviation of 1e15 in the key's unit is no
+prior a physical system has, and larger entries overflow products of covariances (float64)."""
 
 Covariance = tuple[float, ...] | tuple[tuple[float, ...], ...]
 """A covariance in YAML: its diagonal as a list, or the whole matrix as a list of rows."""
@@ -19,16 +23,30 @@ def covariance_matrix(value: Covariance) -> np.ndarray:
 def check_covariance(
     key: str, value: Covariance, n: int, *, definite: bool
 ) -> list[tuple[str, str]]:
-    """Shape n x n, symmetric, positive definite (or semidefinite where `definite` is False).
+    """Shape n x n (rows of one length), entries at most `COVARIANCE_MAX` in magnitude,
+    symmetric, positive definite (or semidefinite where `definite` is False).
 
     Returns
     -------
     list of (key, message)
         Empty when `value` is a valid covariance.
     """
-    a = np.array(value, dtype=float) if len({np.ndim(r) for r in value}) == 1 else None
-    if a is None or a.ndim not in (1, 2) or (a.ndim == 2 and a.shape[0] != a.shape[1]):
+    if value and isinstance(value[0], tuple):
+        lengths = [len(row) for row in value]
+        ragged = next((i for i, size in enumerate(lengths) if size != lengths[0]), None)
+        if ragged is not None:
+            return [
+                (
+                    f"{key}.{ragged}",
+                    f"expected a row of {lengths[0]} numbers like row 0, found {lengths[ragged]}",
+                )
+            ]
+    a = np.array(value, dtype=float)
+    if a.ndim == 2 and a.shape[0] != a.shape[1]:
         return [(key, f"expected a diagonal of {n} numbers or a {n} x {n} matrix")]
+    largest = float(np.abs(a).max(initial=0.0))
+    if largest > COVARIANCE_MAX:
+        return [(key, f"expected entries of magnitude <= {COVARIANCE_MAX:g}, found {largest:.3g}")]
     m = covariance_matrix(value)
     if len(m) != n:
         return [

@@ -321,7 +321,8 @@ def _has_link(topology: Topology, src: int, dst: int) -> bool:
 
 def _size_check(scenario: Scenario, n: int) -> list[tuple[str, str]]:
     """Arrays the run would allocate, estimated before it starts: the output grid of the `n`
-    agents (``output.max_rows``), one segment's LTI scan grid, the ODE steps over the horizon."""
+    agents (``output.max_rows``), the segments each agent plans (at most one per
+    ``solver.lookahead``), one segment's LTI scan grid, the ODE steps over the horizon."""
     horizon, out, solver = scenario.horizon, scenario.output, scenario.solver
     instants = horizon // out.dt + 1  # a float: horizon / dt may overflow to inf
     if n * instants > out.max_rows:
@@ -331,6 +332,16 @@ def _size_check(scenario: Scenario, n: int) -> list[tuple[str, str]]:
                 f"expected at most output.max_rows = {out.max_rows:g} rows of signals, found "
                 f"{n * instants:.3g} ({n} agents x {instants:.3g} instants of horizon / output.dt)"
                 "; raise output.dt or output.max_rows, or shorten the horizon",
+            )
+        ]
+    segments = horizon / solver.lookahead
+    if segments > solver.max_ticks:
+        return [
+            (
+                "solver.lookahead",
+                f"expected at most solver.max_ticks = {solver.max_ticks:g} segments per agent "
+                f"over the horizon (horizon / solver.lookahead), found {segments:.3g}; raise "
+                "solver.lookahead or shorten the horizon",
             )
         ]
     windows = min(solver.lookahead, horizon) / solver.lti_scan_step

@@ -66,6 +66,15 @@ def _type_name(tp: Any) -> str:
     )
 
 
+def _same_nesting(tp: Any, data: Any) -> bool:
+    """Whether `data`, a list, nests as deep as the tuple type `tp` (rows in rows, numbers in a
+    flat list), so a union of both reports the bad entry of the one the data means."""
+    if get_origin(tp) is not tuple or not isinstance(data, list) or not data:
+        return False
+    inner = get_args(tp)[0]
+    return (get_origin(inner) is tuple) == isinstance(data[0], list)
+
+
 _FLOATS = tuple[float, ...]
 _FLOAT_ROWS = tuple[tuple[float, ...], ...]
 
@@ -115,6 +124,9 @@ class _Builder:
             if data is None and type(None) in options:
                 return None
             rest = [o for o in options if o is not type(None)]
+            shaped = [o for o in rest if _same_nesting(o, data)]
+            if len(shaped) == 1:  # a list of rows, or a list of numbers: the one that fits
+                rest = shaped
             if len(rest) == 1:
                 return self.value(rest[0], data, path)
             for option in rest:
