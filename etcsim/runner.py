@@ -18,6 +18,7 @@ from etcsim.engine.simulation import SeedTree, Simulation
 from etcsim.engine.topology import Topology
 from etcsim.models import MODELS
 from etcsim.scenario.schema import Scenario
+from etcsim.threads import limit_threads
 
 __all__ = ["RunResult", "simulate"]
 
@@ -42,7 +43,13 @@ class RunResult:
 
 
 def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None) -> RunResult:
-    """Simulate `scenario` and summarise it (the contract of ``summary.json``)."""
+    """Simulate `scenario` and summarise it (the contract of ``summary.json``), with one BLAS
+    thread unless the user chose otherwise (`etcsim.threads.limit_threads`), whoever calls."""
+    with limit_threads():
+        return _simulate(scenario, progress)
+
+
+def _simulate(scenario: Scenario, progress: Callable[[float], None] | None) -> RunResult:
     mechanism = MODELS[scenario.model]
     seeds = SeedTree(scenario.seed)
     topology = Topology.from_spec(scenario.graph, seeds.sequence(SeedTree.TOPOLOGY, 0))

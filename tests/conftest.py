@@ -1,19 +1,47 @@
-"""Shared fixtures and small test behaviours."""
+"""Shared fixtures and small test behaviours.
+
+Every test process holds BLAS and OpenMP to one thread (`etcsim.threads`), as the command line
+does: two test workers on two cores, each with a threaded BLAS, fight over the cores. Before
+``pytest -n`` starts its workers, the controller compiles the numba kernels into their on-disk
+cache once, so the workers load them instead of compiling (and writing) them side by side.
+"""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
-import numpy as np
-import pytest
+from etcsim.threads import use_one_thread
 
-from etcsim.analysis.metrics import broadcast_times
-from etcsim.engine import LtiDynamics, Outgoing, Reset, SeedTree, Simulation, SolverSpec, Trigger
-from etcsim.engine.behaviour import TickGrid
-from etcsim.scenario import load_scenario
+use_one_thread()  # before numpy and scipy load their BLAS
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from etcsim.analysis.metrics import broadcast_times  # noqa: E402
+from etcsim.engine import (  # noqa: E402
+    LtiDynamics,
+    Outgoing,
+    Reset,
+    SeedTree,
+    Simulation,
+    SolverSpec,
+    Trigger,
+)
+from etcsim.engine.behaviour import TickGrid  # noqa: E402
+from etcsim.scenario import load_scenario  # noqa: E402
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def pytest_sessionstart(session):
+    """In the controller of ``pytest -n`` (or a plain run), fill numba's cache: a short
+    compiled run of the six-agent scenario compiles the stepper and its right-hand side."""
+    if hasattr(session.config, "workerinput"):
+        return
+    from etcsim.runner import simulate
+
+    simulate(scenario("consensus_six_agents", "horizon=0.05"))
 
 
 @pytest.fixture
