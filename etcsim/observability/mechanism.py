@@ -19,6 +19,7 @@ KF-LTV's squared-range pseudo-measurement), ``updates`` (samples applied by both
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -34,6 +35,10 @@ from etcsim.observability.regressors import ltv_model, model_degree
 
 __all__ = ["RANGING", "FilterSpec", "RangingParams"]
 
+FAR = 1.0e7
+"""Largest coordinate or velocity, m or m/s: beyond it a range, its square in the KF-LTV and
+their noise lose their meaning long before they overflow."""
+
 
 @config
 class FilterSpec:
@@ -41,7 +46,9 @@ class FilterSpec:
 
     P0: Covariance = param(doc="initial covariance: its diagonal, or the matrix")
     Q: Covariance = param(doc="process noise per sample of ranging.period: diagonal or matrix")
-    R: float = param(doc="measurement noise variance (m^2; the KF-LTV's is in m^4)", gt=0.0)
+    R: float = param(
+        doc="measurement noise variance (m^2; the KF-LTV's is in m^4)", gt=0.0, le=1.0e24
+    )
 
 
 @config
@@ -73,7 +80,7 @@ class RangingParams:
         doc="initial estimate of both filters: (q0, v0[, a0]) of the target, or (p0, v_c) of "
         "the vehicle"
     )
-    range_std: float = param(0.5, doc="range noise standard deviation, m", ge=0.0)
+    range_std: float = param(0.5, doc="range noise standard deviation, m", ge=0.0, le=1.0e6)
     position_cov: Covariance | None = param(
         None, doc="tracker-position noise covariance, m^2 (problem target; omitted: none)"
     )
@@ -99,6 +106,10 @@ class RangingParams:
         for key, dim in dims.items():
             if dim != n or dim not in (2, 3):
                 return [(key, f"expected dimension {n} (2 or 3), found {dim}")]
+        for key in ("prior", "beacon", "start", "current"):
+            values = getattr(self, key)
+            if values is not None and max(abs(v) for v in values) > FAR:
+                return [(key, f"expected every value within +-{FAR:g}, found {list(values)}")]
         sizes = self.sizes(n)
         if len(self.prior) != sizes["ekf"]:
             return [("prior", f"expected {sizes['ekf']} numbers, found {len(self.prior)}")]
@@ -152,15 +163,31 @@ class _Ranging:
     message_metric = "updates"
 
     def check(self, scenario) -> list[tuple[str, str]]:
-        """One agent, no topology events, the tail inside the horizon."""
+        """One agent, no topology events, the tail inside the horizon and holding a sample."""
         p = scenario.params
-        if p.tail > scenario.horizon:
+        horizon = scenario.horizon
+        if p.tail > horizon:
+            return [
+                ("ranging.tail", f"expected at most the horizon {horizon:g} s, found {p.tail:g}")
+            ]
+        if p.period > horizon:
             return [
                 (
-                    "ranging.tail",
-                    f"expected at most the horizon {scenario.horizon:g} s, found {p.tail:g}",
+                    "ranging.period",
+                    f"expected at most the horizon {horizon:g} s (no range after t = 0), found "
+                    f"{p.period:g}",
                 )
             ]
+        if horizon / p.period <= scenario.solver.max_ticks:  # else the loader refuses it
+            last = math.floor(horizon / p.period + 1e-9) * p.period
+            if last < horizon - p.tail - 1e-9:
+                return [
+                    (
+                        "ranging.tail",
+                        f"expected a range sample in the last {p.tail:g} s, found the last at "
+                        f"t = {last:g} s (ranging.period {p.period:g} s)",
+                    )
+                ]
         if scenario.topology_events:
             return [("topology_events", "expected none: a ranging agent talks to no one")]
         probe = np.linspace(0.0, scenario.horizon, 1001)

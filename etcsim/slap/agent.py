@@ -396,7 +396,9 @@ class FusionCentre:
             for i, plan in enumerate(self.plans)
         )
         self._outbox.append((t + self.compute_time, outbox))
-        return {"step": float(k), "solved": float(solution.success), "solve_ms": solution.solve_ms}
+        # No wall-clock time here: the records of a seed are the same to the byte in every
+        # run, and the solve times go to summary.json's mpc_solve_ms_* alone (via `report`).
+        return {"step": float(k), "solved": float(solution.success)}
 
     def _due(self, t: float) -> tuple[Outgoing, ...]:
         """The commands whose compute time has passed."""

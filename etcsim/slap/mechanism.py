@@ -23,6 +23,7 @@ S7), ``mpc_solves``, ``mpc_failures``, ``mpc_solve_ms_median``, ``mpc_solve_ms_p
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -43,11 +44,15 @@ from etcsim.estimation.gaussian_sum import GaussianSumFilter
 from etcsim.estimation.range_array import RangeArrayEKF
 from etcsim.estimation.ranges import slant_range
 from etcsim.slap.agent import FusionCentre, Pursuit, SlapTracker
-from etcsim.slap.mpc import MpcSpec, SlapMpc
+from etcsim.slap.mpc import MpcSpec, SlapMpc, check_floor
 from etcsim.slap.targets import DriftingTarget
 from etcsim.slap.tracker import TrackerLimits
 
 __all__ = ["SLAP", "SlapParams", "gaussian_sum"]
+
+FAR = 1.0e7
+"""Largest coordinate, depth or length, m (ten thousand km): beyond it ranges, their squares
+and the information 1 / d^2 lose their meaning long before they overflow."""
 
 
 @config
@@ -57,7 +62,7 @@ class TrackerSpec:
     state: tuple[float, float, float, float, float] = param(
         doc="initial state [x, y, chi, v, r] (m, m, rad, m/s, rad/s)"
     )
-    depth: float = param(0.0, doc="its constant depth, m")
+    depth: float = param(0.0, doc="its constant depth, m", ge=-FAR, le=FAR)
 
 
 @config
@@ -65,7 +70,7 @@ class TargetSpec:
     """One target: its truth in the field and the EKF's prior (Tables 5.1, 5.2)."""
 
     start: tuple[float, float] = param(doc="true q(0), m")
-    depth: float = param(0.0, doc="its constant depth, m")
+    depth: float = param(0.0, doc="its constant depth, m", ge=-FAR, le=FAR)
     prior: tuple[float, ...] = param(doc="prior mean: q (model A) or (q, q') (model B)")
     prior_cov: Covariance = param(doc="prior covariance: its diagonal, or the matrix")
 
@@ -74,7 +79,7 @@ class TargetSpec:
 class FieldSpec:
     """The targets' velocity field u(q) = [a + b cos(k x), a + b sin(k x)] (Table 5.1)."""
 
-    a: float = param(0.2, doc="mean speed per axis a, m/s")
+    a: float = param(0.2, doc="mean speed per axis a, m/s", le=1.0e3)
     b: float = param(0.1, doc="amplitude b, m/s (|b| < a)")
     k: float = param(0.1, doc="spatial frequency k, 1/m")
 
@@ -87,7 +92,10 @@ class GaussianSumSpec:
     likelihoods; the leading component is the estimate."""
 
     points: int = param(
-        1, doc="Gauss-Hermite nodes per principal axis of the position (1: the plain EKF)", ge=1
+        1,
+        doc="Gauss-Hermite nodes per principal axis of the position (1: the plain EKF)",
+        ge=1,
+        le=10,
     )
     scale: float = param(
         0.5, doc="each component's standard deviation over the prior's, in (0, 1)", gt=0.0
@@ -116,8 +124,10 @@ class GaussianSumSpec:
 class EkfSpec:
     """The EKF's process noise (spec 05 §5.2 ASSUMPTION) and its optional Gaussian-sum start."""
 
-    q_a: float = param(1.0e-4, doc="model A: Q_A = q_a I per step, m^2", gt=0.0)
-    q_tilde: float = param(1.0e-5, doc="model B: white-noise acceleration density, m^2/s^3", gt=0.0)
+    q_a: float = param(1.0e-4, doc="model A: Q_A = q_a I per step, m^2", gt=0.0, le=1.0e12)
+    q_tilde: float = param(
+        1.0e-5, doc="model B: white-noise acceleration density, m^2/s^3", gt=0.0, le=1.0e12
+    )
     gaussian_sum: GaussianSumSpec = param(
         default_factory=GaussianSumSpec,
         doc="a Gaussian sum of EKFs from the first range, for the mirror ambiguity of ranges",
@@ -141,15 +151,15 @@ class SlapParams:
         "A", doc="target model: A (known velocity) or B (constant velocity, estimated)"
     )
     period: float = param(2.0, doc="T_s of ranges and MPC steps, s", gt=0.0)
-    sigma: float = param(0.5, doc="range noise standard deviation, m", gt=0.0)
-    r_star: float = param(100.0, doc="pursuit radius r*, m", gt=0.0)
-    d_max: float = param(100.0, doc="largest measurable range, m (spec 05 A9)", gt=0.0)
+    sigma: float = param(0.5, doc="range noise standard deviation, m", gt=0.0, le=1.0e6)
+    r_star: float = param(100.0, doc="pursuit radius r*, m", gt=0.0, le=FAR)
+    d_max: float = param(100.0, doc="largest measurable range, m (spec 05 A9)", gt=0.0, le=FAR)
     deadline: float | None = param(
         None, doc="the reports' deadline after t_k, in (0, T_s), s (omitted: T_s / 2)"
     )
     compute_time: float = param(0.0, doc="the fusion centre's time to plan, s", ge=0.0)
     centre: tuple[float, float] = param((0.0, 0.0), doc="the fusion centre's position, m")
-    kappa: float = param(1.0, doc="scale of the ellipse size lambda (spec 05 A5)", gt=0.0)
+    kappa: float = param(1.0, doc="scale of the ellipse size lambda (spec 05 A5)", gt=0.0, le=1.0e6)
     limits: TrackerLimits = param(default_factory=TrackerLimits, doc="tracker bounds (5.5)")
     mpc: MpcSpec = param(default_factory=MpcSpec, doc="the OCP (Definition 5.1)")
     ekf: EkfSpec = param(default_factory=EkfSpec, doc="the EKF (spec 05 §5.2)")
@@ -159,13 +169,27 @@ class SlapParams:
     report: ReportSpec = param(default_factory=ReportSpec, doc="metric windows")
 
     def check(self) -> list[tuple[str, str]]:
-        """Bounds, priors, the deadline and a target in range of every tracker at t = 0."""
+        """Bounds, a tracker and a target at least, coordinates within `FAR`, priors, the
+        deadline and a target in range of every tracker at t = 0."""
+        for key in ("trackers", "targets"):
+            if not getattr(self, key):
+                return [(key, f"expected at least one of the {key}, found none")]
         for key, message in self.limits.check():
             return [(f"limits.{key}", message)]
-        for key, message in self.mpc.check():
+        for key, message in [*self.mpc.check(), *check_floor(self.mpc, self.limits)]:
             return [(f"mpc.{key}", message)]
         if not abs(self.field.b) < self.field.a or self.field.k == 0.0:
             return [("field", "expected a > |b| and k != 0 (the targets never stop)")]
+        if not abs(self.field.k) <= 1.0e3:
+            return [("field.k", f"expected |k| <= 1000 1/m, found {self.field.k:g}")]
+        coordinates = [("centre", self.centre)]
+        coordinates += [(f"trackers.{i}.state", tr.state) for i, tr in enumerate(self.trackers)]
+        for a, target in enumerate(self.targets):
+            coordinates += [(f"targets.{a}.start", target.start)]
+            coordinates += [(f"targets.{a}.prior", target.prior)]
+        for key, values in coordinates:
+            if max(abs(v) for v in values) > FAR:
+                return [(key, f"expected every value within +-{FAR:g}, found {list(values)}")]
         if self.deadline is not None and not 0.0 < self.deadline < self.period:
             return [
                 ("deadline", f"expected a value in (0, {self.period:g}) s, found {self.deadline}")
@@ -217,7 +241,9 @@ class _Slap:
     message_metric = "broadcasts"
 
     def check(self, scenario) -> list[tuple[str, str]]:
-        """A star graph with the fusion centre last, no topology events, windows inside."""
+        """A star graph with the fusion centre last, no topology events, windows inside, a
+        period within the horizon, the OCP's work within ``slap.mpc.max_work`` and windows that
+        hold the samples their metrics read."""
         p = scenario.params
         if scenario.topology_events:
             return [("topology_events", "expected none: Chapter 5 assumes a fixed star graph")]
@@ -240,7 +266,17 @@ class _Slap:
                 return [
                     (f"slap.report.{key}", f"expected at most the horizon {scenario.horizon:g}")
                 ]
-        return []
+        if p.period > scenario.horizon:
+            return [
+                (
+                    "slap.period",
+                    f"expected at most the horizon {scenario.horizon:g} s (no MPC step after "
+                    f"the first), found {p.period:g}",
+                )
+            ]
+        if scenario.horizon / p.period > scenario.solver.max_ticks:
+            return []  # the loader's tick check refuses this period
+        return _work_check(scenario) or _window_check(scenario)
 
     def has_positions(self, scenario) -> bool:
         """Trackers and centre have positions."""
@@ -351,6 +387,62 @@ class _Slap:
         from etcsim.slap import figures
 
         return figures.draw(scenario, topology, signals, records, folder)
+
+
+def _steps(scenario) -> int:
+    """K: the steps t_k = k T_s <= horizon after step 0."""
+    return math.floor(scenario.horizon / scenario.params.period + 1e-9)
+
+
+def _work_check(scenario) -> list[tuple[str, str]]:
+    """The OCP's work over the run within ``slap.mpc.max_work`` (`MpcSpec.work`)."""
+    p = scenario.params
+    solves, n = _steps(scenario) + 1, len(p.trackers)
+    work = p.mpc.work(n, solves)
+    if work <= p.mpc.max_work:
+        return []
+    starts = 3 if p.mpc.multistart else 1
+    return [
+        (
+            "slap.mpc.steps",
+            f"expected at most slap.mpc.max_work = {p.mpc.max_work:g} units of MPC work "
+            f"(solves x starts x decision variables^2), found {work:.3g} ({solves} solves x "
+            f"{starts} starts x {p.mpc.variables(n)}^2 variables, N = {p.mpc.steps}); lower "
+            "slap.mpc.steps, shorten the horizon or raise slap.mpc.max_work",
+        )
+    ]
+
+
+def _window_check(scenario) -> list[tuple[str, str]]:
+    """Every metric window holds what its metric reads: an MPC step acted on in the tail (the
+    centre acts on step k by t_k + deadline), and two samples t_k on the output grid in the
+    encircling window (the bearing's increments)."""
+    p, horizon, dt = scenario.params, scenario.horizon, scenario.output.dt
+    t = np.arange(_steps(scenario) + 1) * p.period
+    deadline = p.deadline if p.deadline is not None else p.period / 2
+    acted = t[(t == 0.0) | (t + deadline <= horizon + 1e-9)]
+    if acted[-1] < p.report.tail_start - 1e-9:
+        return [
+            (
+                "slap.report.tail_start",
+                f"expected an MPC step in the tail window [{p.report.tail_start:g}, "
+                f"{horizon:g}] s, found the last acted on at t = {acted[-1]:g} s (slap.period "
+                f"{p.period:g} s)",
+            )
+        ]
+    grid = np.abs(t / dt - np.round(t / dt)) * dt < 1e-6
+    samples = t[(t > 0) & (grid | (np.abs(t - horizon) < 1e-9))]
+    late = samples[samples >= p.report.encircle_start - 1e-9]
+    if len(late) < 2:
+        return [
+            (
+                "slap.report.encircle_start",
+                f"expected 2 samples t_k = k slap.period on the output grid in "
+                f"[{p.report.encircle_start:g}, {horizon:g}] s, found {len(late)} "
+                f"(slap.period {p.period:g} s, output.dt {dt:g} s)",
+            )
+        ]
+    return []
 
 
 def gaussian_sum(spec: GaussianSumSpec, ekf: RangeArrayEKF) -> GaussianSumFilter | None:

@@ -32,17 +32,36 @@ from etcsim.config import config, param
 from etcsim.interrupts import call_interruptibly
 from etcsim.slap.tracker import TrackerLimits, rk4
 
-__all__ = ["MpcSolution", "MpcSpec", "SlapMpc", "logdet", "relaxed_barrier"]
+__all__ = [
+    "MAX_STEPS",
+    "MAX_SUBSTEPS",
+    "MAX_WEIGHT",
+    "MpcSolution",
+    "MpcSpec",
+    "SlapMpc",
+    "check_floor",
+    "logdet",
+    "relaxed_barrier",
+]
 
 _ACCEPTED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+MAX_STEPS = 10_000
+"""Largest horizon N, a plain sanity bound; ``max_work`` refuses far smaller ones per run."""
+MAX_SUBSTEPS = 100
+"""Largest number of RK4 substeps M per sample (spec A2 uses 4)."""
+MAX_WEIGHT = 1.0e12
+"""Largest weight in rho, E and K (near 1e308 the objective's gradient overflows)."""
 
 
 @config
 class MpcSpec:
     """Section ``slap.mpc``: the OCP (5.57) and its transcription (spec 05 §5.4-5.6)."""
 
-    steps: int = param(6, doc="horizon N, in samples of T_s", ge=1)
-    substeps: int = param(4, doc="RK4 substeps M per sample in the OCP's g_d", ge=1)
+    steps: int = param(6, doc="horizon N, in samples of T_s", ge=1, le=MAX_STEPS)
+    substeps: int = param(
+        4, doc="RK4 substeps M per sample in the OCP's g_d", ge=1, le=MAX_SUBSTEPS
+    )
     rho: tuple[float, float, float] = param(
         (0.01, 0.0, 0.0), doc="weights (rho1, rho2, rho3) of J_Track, J_Input and J_Energy"
     )
@@ -53,7 +72,7 @@ class MpcSpec:
         (1.0, 1.0), doc="diagonal of K_i, the J_Input weight on [a_v, a_r]"
     )
     barrier_delta: float = param(
-        1.0, doc="delta of the relaxed barrier B_delta of J_Track, in m", gt=0.0
+        1.0, doc="delta of the relaxed barrier B_delta of J_Track, in m", gt=0.0, le=1.0e6
     )
     min_speed: float = param(
         0.0,
@@ -66,13 +85,62 @@ class MpcSpec:
     )
     max_iter: int = param(300, doc="IPOPT iteration limit per start", ge=1)
     tol: float = param(1e-6, doc="IPOPT convergence tolerance", gt=0.0)
+    max_work: float = param(
+        5.0e7,
+        doc="limit on the OCP's work over the run: solves x starts x (decision variables)^2, "
+        "with p (7 N + 5) variables per solve; raise it for longer runs",
+        gt=0.0,
+    )
 
     def check(self) -> list[tuple[str, str]]:
-        """Non-negative weights rho, E and K."""
+        """Weights rho, E and K in [0, 1e12]."""
         for key, values in (("rho", self.rho), ("E", self.E), ("K", self.K)):
-            if any(v < 0 for v in values):
-                return [(key, f"expected non-negative values, found {list(values)}")]
+            if any(not 0 <= v <= MAX_WEIGHT for v in values):
+                return [(key, f"expected values in [0, {MAX_WEIGHT:g}], found {list(values)}")]
         return []
+
+    def variables(self, n_trackers: int) -> int:
+        """Decision variables of one OCP: the inputs M^i (2 x N) and states Z^i (5 x (N + 1))
+        of every tracker, p (7 N + 5)."""
+        return n_trackers * (7 * self.steps + 5)
+
+    def work(self, n_trackers: int, solves: int) -> int:
+        """The OCP's work over a run of `solves` steps: solves x starts x variables^2.
+
+        IPOPT's time per step grows about as the square of the variables, not linearly: Sim 1-A
+        took 18, 35, 135 and 378 ms per step (three starts) at N = 6, 12, 24 and 36, about
+        2-3 us per unit of this measure. Sim 2's shipped run (p = 2, N = 6, 201 steps) is
+        5.3e6 units; Sim 1-A with N = 60 is 1.1e8 (issue 22 measured 5 s per step).
+        """
+        starts = 3 if self.multistart else 1
+        return solves * starts * self.variables(n_trackers) ** 2
+
+
+def check_floor(spec: MpcSpec, limits: TrackerLimits) -> list[tuple[str, str]]:
+    """``spec.min_speed`` at most ``limits.v_max``: a higher floor leaves no feasible speed
+    once a_v_max can reach it, and IPOPT refuses bounds that cross.
+
+    Parameters
+    ----------
+    spec : MpcSpec
+        The OCP, with its speed floor ``min_speed``.
+    limits : TrackerLimits
+        The trackers' boxes, with ``v_max``.
+
+    Returns
+    -------
+    list of (key, message)
+        ``("min_speed", ...)`` when the floor is above v_max; empty otherwise.
+    """
+    if spec.min_speed > limits.v_max:
+        return [
+            (
+                "min_speed",
+                f"expected at most limits.v_max = {limits.v_max:g} m/s (a higher floor leaves "
+                f"no feasible speed), found {spec.min_speed:g}",
+            )
+        ]
+    return []
 
 
 @dataclass(frozen=True)
@@ -216,7 +284,7 @@ class SlapMpc:
         for name, value in (("Ts", Ts), ("sigma", sigma), ("r_star", r_star)):
             if not value > 0:
                 raise ValueError(f"`{name}` must be positive, found {value}")
-        for key, message in [*spec.check(), *limits.check()]:
+        for key, message in [*spec.check(), *limits.check(), *check_floor(spec, limits)]:
             raise ValueError(f"`{key}`: {message}")
         self.spec, self.limits = spec, limits
         self.Ts, self.sigma, self.r_star, self.model, self.dz = Ts, sigma, r_star, model, dz

@@ -209,3 +209,21 @@ def test_the_acceptance_tool_runs_on_one_seed(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "ranging_example2 (1 seeds)" in out and "RT-11 batch least squares (20 seeds)" in out
     assert out.rstrip().endswith("all checks hold")
+
+
+def test_a_tail_holding_only_the_sample_at_the_horizon_gives_finite_metrics(capsys):
+    """T_s = 50 s over 150 s: the tail [149, 150] s holds the sample at 150 s and is accepted,
+    with finite tail means and no warning; over 149 s the last sample is at 100 s, refused."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = run(
+            scenario("ranging_example1", "horizon=150", "ranging.period=50", "ranging.tail=1")
+        )
+    metrics = result.summary["metrics"]
+    assert all(np.isfinite(metrics[f"pos_err_tail_mean_{name}"]) for name in ("ekf", "kf_ltv"))
+    argv = ["validate", str(SCENARIOS / "ranging_example1.yaml"), "--set", "horizon=149"]
+    assert cli.main([*argv, "--set", "ranging.period=50", "--set", "ranging.tail=1"]) == 2
+    err = capsys.readouterr().err
+    assert "ranging.tail: expected a range sample in the last 1 s, found the last at t = 100" in err

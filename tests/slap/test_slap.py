@@ -303,3 +303,18 @@ def test_bad_input_is_one_line_exit_2(capsys, override, key, expected):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert err.startswith(f"error: {path}: {key}") and expected in err
+
+
+def test_same_seed_runs_write_byte_identical_records(tmp_path):
+    """records.parquet holds no wall-clock time: two runs of one seed write the same bytes;
+    the solve times are in summary.json alone (README, run folder)."""
+    from etcsim import api
+
+    short = {"horizon": 10.0, "slap.report.tail_start": 0, "slap.report.t_check": 2}
+    short["slap.report.encircle_start"] = 0
+    folders = [tmp_path / name for name in ("first", "second")]
+    runs = [api.run("slap_sim1_a", overrides=short, out=folder) for folder in folders]
+    assert "solve_ms" not in runs[0].records.column_names
+    tables = [(folder / "records.parquet").read_bytes() for folder in folders]
+    assert tables[0] == tables[1]
+    assert runs[0].summary["metrics"]["mpc_solve_ms_median"] > 0
