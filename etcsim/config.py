@@ -9,6 +9,7 @@ A union of configuration classes chosen by a key in the YAML is written
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Mapping
 from dataclasses import MISSING
 from typing import Any
 
@@ -20,9 +21,17 @@ config = dataclasses.dataclass(frozen=True, kw_only=True, slots=True)
 
 @dataclasses.dataclass(frozen=True)
 class Tag:
-    """Marks a union of configuration classes discriminated by the YAML key `key`."""
+    """Marks a union of configuration classes discriminated by the YAML key `key`.
+
+    The union is the documented family, its first member the default. A family open to
+    plug-ins also gives `members`, called at validation time for the classes by tag value (the
+    union's and those installed), and `left_out`, which says why a value is not among them (a
+    broken plug-in), or returns None.
+    """
 
     key: str
+    members: Callable[[], Mapping[str, type]] | None = None
+    left_out: Callable[[str], str | None] | None = None
 
 
 def param(

@@ -31,6 +31,7 @@ Plug-ins: an installed distribution adds models through the entry-point group
 lacks a required attribute, takes the name of a built-in model or of an earlier plug-in (it
 never replaces one), or whose name or section is a common scenario key (``graph``, ``channel``,
 ...) is left out; `model_entries` keeps it, with one line saying why.
+Delay and loss models are open to plug-ins the same way (`etcsim.engine.channel`).
 
 The engine never imports a mechanism; only the runner looks them up here.
 """
@@ -42,6 +43,8 @@ import importlib
 from collections.abc import Iterator, Mapping
 from importlib import metadata
 from typing import Any
+
+from etcsim import plugins
 
 __all__ = [
     "BUILTIN_MODELS",
@@ -114,11 +117,6 @@ class ModelEntry:
     error: str | None = None
 
 
-def _origin(entry_point: metadata.EntryPoint) -> str:
-    dist = entry_point.dist
-    return f"{dist.name} {dist.version}" if dist is not None else "unknown distribution"
-
-
 def _plugin(entry_point: metadata.EntryPoint, names: set[str], keys: set[str]) -> ModelEntry:
     """Load one entry point of `ENTRY_POINT_GROUP`.
 
@@ -131,21 +129,17 @@ def _plugin(entry_point: metadata.EntryPoint, names: set[str], keys: set[str]) -
     keys : set of str
         The common scenario keys, which no model name or section may be.
     """
-    name, origin = entry_point.name, _origin(entry_point)
-    where = f"plug-in '{name} = {entry_point.value}' ({origin})"
+    name, origin = entry_point.name, plugins.origin(entry_point)
 
     def broken(reason: str) -> ModelEntry:
-        return ModelEntry(name, origin, error=f"{where}: {reason}")
+        return ModelEntry(name, origin, error=f"{plugins.where(entry_point)}: {reason}")
 
     if name in names or name in keys:
         taken = "a scenario key" if name in keys else "a model name in use"
         return broken(f"expected a new model name, found {name!r}, {taken}")
-    try:
-        mechanism = entry_point.load()
-    # A plug-in's import may raise anything; one broken plug-in must not hide the others.
-    except Exception as exc:
-        first = str(exc).splitlines()[0] if str(exc) else ""
-        return broken(f"{type(exc).__name__}: {first}" if first else type(exc).__name__)
+    mechanism, failure = plugins.load(entry_point)
+    if failure is not None:
+        return broken(failure)
     missing = [attribute for attribute in _REQUIRED if not hasattr(mechanism, attribute)]
     if missing:
         return broken(f"expected a mechanism, found an object without {', '.join(missing)}")

@@ -8,29 +8,67 @@ link itself, so its draws do not depend on the order in which other links are us
 Models (YAML ``delay: {model: ...}`` and ``loss: {model: ...}``):
 
 * delay: ``constant``, ``uniform``, ``exponential``, ``lognormal``, ``distance``
-  (propagation at a finite speed, for acoustic links);
+  (propagation at a finite speed, for acoustic links), ``empirical`` (drawn uniformly from a
+  list of measured delays);
 * loss: ``none``, ``bernoulli``, ``gilbert_elliott`` (two-state bursts), ``outage`` (scheduled
   windows).
+
+Plug-ins: an installed distribution adds delay models through the entry-point group
+``etcsim.delays`` and loss models through ``etcsim.losses`` (two groups, so that a name is
+looked up in its own family only), one entry point per model: its name is the ``model:`` name
+and its value (``module:Class``) a configuration class (`etcsim.config.config`, fields declared
+with `etcsim.config.param`) with a field ``model: Literal["<name>"]``, validated like the
+built-in ones (types, bounds, unknown keys, its ``check()``), and the one method of its family:
+
+* a delay model: ``sample(rng, distance) -> float``, the delay in seconds (finite and >= 0,
+  else the run stops with `SchedulingError`); ``distance`` is the sender-receiver distance in
+  metres for the built-in ``distance`` model, 0.0 for every other one;
+* a loss model: ``lost(rng, t, state) -> bool``, whether a transmission sent at ``t`` is
+  lost; ``state`` is a list the model may keep per link (the Gilbert-Elliott chain).
+
+``rng`` is the link's own Generator, the only source of randomness a model may use.
+`DELAY_MODELS` and `LOSS_MODELS` find the plug-ins on first need (a name that is not built-in,
+or a listing), in each process, and list them after the built-in models. A plug-in that fails
+to import, is not such a class, or takes the name of a model of its family (built-in or an
+earlier plug-in; it never replaces one) is left out; `channel_model_entries` keeps it, with one
+line saying why, which a scenario naming it gets too.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import dataclasses
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Annotated, Literal
+from importlib import metadata
+from types import MappingProxyType
+from typing import Annotated, Literal, get_args, get_type_hints
 
 import numpy as np
 
+from etcsim import plugins
 from etcsim.config import Tag, config, param
+from etcsim.errors import SchedulingError
 
 __all__ = [
+    "BUILTIN_DELAYS",
+    "BUILTIN_LOSSES",
+    "DELAY_GROUP",
+    "DELAY_MODELS",
+    "LOSS_GROUP",
+    "LOSS_MODELS",
     "Channel",
+    "ChannelModelEntry",
     "ChannelSpec",
     "Delivery",
     "Drop",
+    "EmpiricalDelay",
     "LinkSpec",
     "Message",
+    "channel_model_entries",
 ]
+
+DELAY_GROUP = "etcsim.delays"
+LOSS_GROUP = "etcsim.losses"
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,9 +178,54 @@ class DistanceDelay:
         return self.offset + distance / self.speed
 
 
-Delay = Annotated[
-    ConstantDelay | UniformDelay | ExponentialDelay | LogNormalDelay | DistanceDelay, Tag("model")
-]
+@config
+class EmpiricalDelay:
+    """Delay drawn uniformly from measured delays: P(delay = samples[k]) = 1 / len(samples).
+
+    Each draw is one index, uniform over ``0 .. len(samples) - 1``, from the link's stream; a
+    value listed twice is twice as likely.
+    """
+
+    MAX_SAMPLES = 1_000_000
+
+    model: Literal["empirical"] = param("empirical", doc="delay model: measured delays")
+    samples: tuple[float, ...] = param(
+        doc="measured delays, in s, each drawn with probability 1 / their count"
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        """Cross-field checks: 1 to `MAX_SAMPLES` delays, each >= 0."""
+        n = len(self.samples)
+        if not 1 <= n <= self.MAX_SAMPLES:
+            return [("samples", f"expected 1 to {self.MAX_SAMPLES} delays, found {n}")]
+        negative = next((k for k, v in enumerate(self.samples) if v < 0.0), None)
+        if negative is not None:
+            found = self.samples[negative]
+            return [(f"samples.{negative}", f"expected a delay >= 0, found {found}")]
+        return []
+
+    def sample(self, rng: np.random.Generator, distance: float) -> float:
+        """Draw one delay in seconds."""
+        return self.samples[rng.integers(len(self.samples))]
+
+
+_DELAYS = (
+    ConstantDelay
+    | UniformDelay
+    | ExponentialDelay
+    | LogNormalDelay
+    | DistanceDelay
+    | EmpiricalDelay
+)
+
+
+def _by_name(union) -> Mapping[str, type]:
+    """The members of a union of models by their ``model:`` name (their ``Literal``)."""
+    return MappingProxyType({get_type_hints(c)["model"].__args__[0]: c for c in get_args(union)})
+
+
+BUILTIN_DELAYS = _by_name(_DELAYS)
+"""The delay models shipped with etcsim, which the README's scenario reference documents."""
 
 # --- loss models --------------------------------------------------------------------------
 
@@ -216,7 +299,149 @@ class OutageLoss:
         return any(a <= t < b for a, b in self.windows)
 
 
-Loss = Annotated[NoLoss | BernoulliLoss | GilbertElliottLoss | OutageLoss, Tag("model")]
+_LOSSES = NoLoss | BernoulliLoss | GilbertElliottLoss | OutageLoss
+BUILTIN_LOSSES = _by_name(_LOSSES)
+"""The loss models shipped with etcsim, which the README's scenario reference documents."""
+
+# --- the registry of channel models -------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class ChannelModelEntry:
+    """One delay or loss model name of the registry and where it comes from.
+
+    Parameters
+    ----------
+    family : str
+        ``delay`` or ``loss``.
+    name : str
+        The ``model:`` name.
+    origin : str
+        ``built-in``, or the plug-in's distribution name and version.
+    cls : type or None
+        The configuration class; None when the plug-in is broken.
+    error : str or None
+        Why a broken plug-in is left out, one line naming its entry point; None when it works.
+    """
+
+    family: str
+    name: str
+    origin: str
+    cls: type | None = None
+    error: str | None = None
+
+
+class _Family(Mapping):
+    """The working models of one family by name: built-in first, plug-ins found on first need.
+
+    Parameters
+    ----------
+    family : str
+        ``delay`` or ``loss``, as in the messages.
+    method : str
+        The method every model of the family has (``sample``, ``lost``).
+    group : str
+        The entry-point group of its plug-ins.
+    builtins : Mapping of str to type
+        The built-in models by name.
+    """
+
+    def __init__(self, family: str, method: str, group: str, builtins: Mapping[str, type]):
+        self.family, self.method, self.group, self.builtins = family, method, group, builtins
+        self._entries: tuple[ChannelModelEntry, ...] | None = None
+        self._working: dict[str, type] = {}
+
+    def entries(self) -> tuple[ChannelModelEntry, ...]:
+        """Every entry, broken plug-ins included; discovers the plug-ins on the first call."""
+        if self._entries is None:
+            entries = [
+                ChannelModelEntry(self.family, n, "built-in", c) for n, c in self.builtins.items()
+            ]
+            names = set(self.builtins)
+            for entry_point in metadata.entry_points(group=self.group):
+                entry = self._plugin(entry_point, names)
+                names |= {entry.name} if entry.error is None else set()
+                entries.append(entry)
+            self._entries = tuple(entries)
+            self._working = {e.name: e.cls for e in self._entries if e.error is None}
+        return self._entries
+
+    def _plugin(self, entry_point: metadata.EntryPoint, names: set[str]) -> ChannelModelEntry:
+        """Load one entry point; `names` are the model names of the family already in use."""
+        name, origin, family = entry_point.name, plugins.origin(entry_point), self.family
+
+        def broken(reason: str) -> ChannelModelEntry:
+            where = plugins.where(entry_point)
+            return ChannelModelEntry(family, name, origin, error=f"{where}: {reason}")
+
+        if name in names:
+            return broken(f"expected a new {family} model name, found {name!r}, one in use")
+        cls, failure = plugins.load(entry_point)
+        if failure is not None:
+            return broken(failure)
+        if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)):
+            found = getattr(cls, "__qualname__", type(cls).__name__)
+            return broken(f"expected a configuration class (a dataclass), found {found}")
+        try:
+            tag = get_type_hints(cls).get("model")
+        # Its annotations are the plug-in's code too: a bad one must not hide the others.
+        except Exception as exc:
+            return broken(f"{type(exc).__name__} reading the annotations of {cls.__qualname__}")
+        if tag != Literal[name]:
+            shown = "none" if tag is None else repr(tag).replace("typing.", "")
+            return broken(f"expected a field model: Literal[{name!r}], found {shown}")
+        if not callable(getattr(cls, self.method, None)):
+            return broken(f"expected a {family} model, found a class without {self.method}")
+        return ChannelModelEntry(family, name, origin, cls)
+
+    def left_out(self, name: str) -> str | None:
+        """Why `name` is not a model of the family: the line of a broken plug-in, else None."""
+        if name in self.builtins:
+            return None
+        broken = [e.error for e in self.entries() if e.error and e.name == name]
+        return broken[0] if broken else None
+
+    def __getitem__(self, name: str) -> type:
+        if name in self.builtins:  # no plug-in may take a built-in name: no need to look
+            return self.builtins[name]
+        self.entries()
+        return self._working[name]
+
+    def __contains__(self, name: object) -> bool:
+        if name in self.builtins:
+            return True
+        self.entries()
+        return name in self._working
+
+    def __iter__(self) -> Iterator[str]:
+        self.entries()
+        return iter(self._working)
+
+    def __len__(self) -> int:
+        self.entries()
+        return len(self._working)
+
+
+DELAY_MODELS = _Family("delay", "sample", DELAY_GROUP, BUILTIN_DELAYS)
+"""The delay models by ``model:`` name: `BUILTIN_DELAYS`, then the working plug-ins."""
+
+LOSS_MODELS = _Family("loss", "lost", LOSS_GROUP, BUILTIN_LOSSES)
+"""The loss models by ``model:`` name: `BUILTIN_LOSSES`, then the working plug-ins."""
+
+
+def channel_model_entries() -> tuple[ChannelModelEntry, ...]:
+    """Every delay, then every loss model with its origin, broken plug-ins included."""
+    return DELAY_MODELS.entries() + LOSS_MODELS.entries()
+
+
+def _family_tag(family: _Family) -> Tag:
+    return Tag("model", members=lambda: family, left_out=family.left_out)
+
+
+# The unions are the documented built-in families (the README's reference); the tags look
+# plug-ins up when a scenario is validated.
+Delay = Annotated[_DELAYS, _family_tag(DELAY_MODELS)]
+Loss = Annotated[_LOSSES, _family_tag(LOSS_MODELS)]
 
 # --- configuration ------------------------------------------------------------------------
 
@@ -316,5 +541,11 @@ class Channel:
                 out.append(Drop(msg, dst, link.loss.model))
                 continue
             delay = link.delay.sample(link.rng, dist)
+            if not 0.0 <= delay < np.inf:  # a plug-in's; NaN fails too
+                raise SchedulingError(
+                    f"delay model {link.delay.model!r} drew {delay!r} s on link "
+                    f"{msg.src + 1} -> {dst + 1} at t={msg.t_sent!r} s; expected a finite "
+                    "delay >= 0"
+                )
             out.append(Delivery(msg, dst, msg.t_sent + delay))
         return out

@@ -2,10 +2,10 @@
 
 `build` reads a class's type hints and `param` metadata and checks, recursively: unknown and
 missing keys, types (``float``, ``int``, ``bool``, ``str``, ``Literal``, tuples, ``dict``,
-optional values, nested configuration classes, tagged unions), numeric bounds, and each class's
-own ``check()`` for cross-field rules. A fixed-length tuple (``tuple[float, float]``) takes
-exactly that many entries. Every problem raises `ScenarioError` naming the file and
-the dotted key path.
+optional values, nested configuration classes, tagged unions, whose members a `Tag` may look
+up at validation time), numeric bounds, and each class's own ``check()`` for cross-field rules.
+A fixed-length tuple (``tuple[float, float]``) takes exactly that many entries. Every problem
+raises `ScenarioError` naming the file and the dotted key path.
 """
 
 from __future__ import annotations
@@ -118,7 +118,7 @@ class _Builder:
         if origin is Annotated:
             inner, *meta = get_args(tp)
             tag = next((m for m in meta if isinstance(m, Tag)), None)
-            return self.tagged(inner, tag.key, data, path) if tag else self.value(inner, data, path)
+            return self.tagged(inner, tag, data, path) if tag else self.value(inner, data, path)
         if origin in (Union, types.UnionType):
             options = get_args(tp)
             if data is None and type(None) in options:
@@ -184,15 +184,24 @@ class _Builder:
             return data
         raise TypeError(f"unsupported schema type {tp!r} at {path}")
 
-    def tagged(self, union: Any, key: str, data: Any, path: str) -> Any:
-        members = {get_type_hints(m)[key].__args__[0]: m for m in get_args(union)}
+    def tagged(self, union: Any, tag: Tag, data: Any, path: str) -> Any:
+        key = tag.key
         if not isinstance(data, dict):
             self.fail(path, f"expected a mapping with '{key}', found {_describe(data)}")
-        # Without the key, the union's first member (its default family) is meant.
-        cls = members.get(data.get(key, next(iter(members))))
+        if key not in data:  # the union's first member (its default family) is meant
+            return self.config(get_args(union)[0], data, path)
+        if tag.members is None:
+            members = {get_type_hints(m)[key].__args__[0]: m for m in get_args(union)}
+        else:  # a family open to plug-ins: looked up now, not when the schema was declared
+            members = tag.members()
+        found = data[key]
+        cls = members.get(found) if isinstance(found, str) else None
         if cls is None:
+            why = tag.left_out(found) if tag.left_out and isinstance(found, str) else None
             self.fail(
-                _join(path, key), f"expected one of {', '.join(members)}, found {data[key]!r}"
+                _join(path, key),
+                f"expected one of {', '.join(members)}, found {found!r}"
+                + (f" ({why})" if why else ""),
             )
         return self.config(cls, data, path)
 
