@@ -36,12 +36,29 @@ __all__ = ["Run", "Sweep", "load", "run", "run_planned_sweep", "sweep"]
 
 def _override_strings(overrides: Mapping[str, object] | None) -> list[str]:
     """``{"a.b": value}`` as the CLI's ``a.b=value`` items (values as JSON, which is YAML)."""
+    if overrides is None:
+        return []
+    if not isinstance(overrides, Mapping):
+        raise ScenarioError(
+            "<overrides>",
+            "",
+            f"expected a mapping {{'key.path': value}}, found {type(overrides).__name__}",
+        )
     items = []
-    for key, value in (overrides or {}).items():
+    for key, value in overrides.items():
         if not isinstance(key, str) or not key:
             raise ScenarioError("<overrides>", str(key), "expected a dotted key path string")
         value = value.tolist() if hasattr(value, "tolist") else value
-        items.append(f"{key}={json.dumps(value)}")
+        try:
+            text = json.dumps(value)
+        except (TypeError, ValueError):
+            raise ScenarioError(
+                "<overrides>",
+                key,
+                "expected a number, string, bool, null, list or mapping of them, found "
+                f"{type(value).__name__} {value!r:.60}",
+            ) from None
+        items.append(f"{key}={text}")
     return items
 
 
@@ -124,7 +141,13 @@ class Run:
         return self.result.summary["metrics"]
 
     def write(self, folder: str | Path) -> Path:
-        """Write the run folder (atomically), as ``etcsim run --out folder`` does."""
+        """Write the run folder (atomically), as ``etcsim run --out folder`` does.
+
+        `folder` must be a new path, an empty folder or an older run folder, which is replaced
+        (`etcsim.results.check_out`); anything else raises `ScenarioError` and is left as it
+        is: a file, a folder holding other files, the current directory or one above it, or a
+        place that cannot be written.
+        """
         from etcsim.results import write_run
 
         return write_run(self.result, Path(folder))
@@ -164,6 +187,8 @@ def run(
         As in `load` (not with a `Scenario`).
     out : str or Path, optional
         Write the run folder there, as the command line does; None keeps everything in memory.
+        A new path, an empty folder or an older run folder (replaced); anything else is
+        refused before simulating (`Run.write`).
     plot : bool
         Also draw the figures into ``out/figures`` (needs `out`; else use `Run.figures`).
     progress : bool
@@ -172,6 +197,13 @@ def run(
     Returns
     -------
     Run
+
+    Raises
+    ------
+    ScenarioError
+        Bad input; also an `out` that is not a place for a run folder (a file, a folder holding
+        anything but a run folder, the current directory or one above it, a place that cannot
+        be written), before anything is simulated or touched.
     """
     if isinstance(scenario, Scenario):
         if overrides or seed is not None:
@@ -181,9 +213,9 @@ def run(
     if plot and out is None:
         raise TypeError("plot=True needs out=FOLDER; Run.figures(folder) draws them later")
     if out is not None:
-        from etcsim.results import recover
+        from etcsim.results import check_out, recover
 
-        recover(Path(out))
+        recover(check_out(Path(out)))
     with limit_threads():  # etcsim.threads: one BLAS thread unless the user set one
         if progress:
             from tqdm import tqdm
@@ -320,11 +352,13 @@ def run_planned_sweep(
     """Plan, run and collect a sweep: the common body of `sweep` and ``etcsim sweep``.
 
     `given` holds the caller's swept values ``{"grid": {key: spec}, "zip": {key: spec}}``
-    (lists or range strings), which replace the scenario's ``sweep:`` block key by key;
-    `source` names them in error messages: the origin, the key's pattern and the seeds' key.
+    (lists or range strings), which replace the scenario's ``sweep:`` block key by key, on the
+    block's axis (`etcsim.sweeps.grid.merge_axes`); `source` names them in error messages: the
+    origin, the key's pattern (``{option}`` and ``{key}`` fields) and the seeds' key. Every
+    point is validated before any runs.
     """
     from etcsim.models import MODELS
-    from etcsim.sweeps.grid import MAX_POINTS, block_axes, parse_seeds, parse_values, plan_points
+    from etcsim.sweeps.grid import MAX_POINTS, block_axes, merge_axes, parse_seeds, plan_points
     from etcsim.sweeps.runner import run_sweep
 
     limit = max_points or MAX_POINTS
@@ -334,13 +368,9 @@ def run_planned_sweep(
     base = apply_overrides(load_raw(path), overrides)
     parsed = parse_scenario(base, file)
     block = parsed.sweep
-    axes = block_axes(block, file, limit)
-    for option, values in given.items():
-        for key, spec in values.items():
-            where = (origin, key_pattern.format(option=option, key=key))
-            if key == "seed":
-                raise ScenarioError(*where, "expected seeds in seeds=, found seed as a swept key")
-            axes[option][key] = parse_values(spec, where, limit)
+    axes, sources = merge_axes(
+        block_axes(block, file, limit), given, file, origin, key_pattern, limit
+    )
     if not axes["grid"] and not axes["zip"] and seeds is None and block is None:
         raise ScenarioError(
             file, "sweep", "expected a grid, a zip, seeds or a sweep: block, found none"
@@ -350,7 +380,7 @@ def run_planned_sweep(
     else:
         seeds = parse_seeds(block.seeds, (file, "sweep.seeds")) if block else 1
     root = seed if seed is not None else parsed.seed
-    points = plan_points(base, file, axes["grid"], axes["zip"], seeds, root, limit)
+    points = plan_points(base, file, axes["grid"], axes["zip"], seeds, root, limit, sources=sources)
     model = base.get("model")
     mechanism = MODELS[model]
     meta = {

@@ -10,6 +10,7 @@ import argparse
 import os
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -242,7 +243,7 @@ def _cmd_sweep(args) -> int:
         dask=args.dask,
         progress=True,
         max_points=args.max_points,
-        source=("<command line>", "{key}", "--seeds"),
+        source=("<command line>", "--{option} {key}", "--seeds"),
     )
     print(
         f"{result.name}: {len(result.table)} points ({result.ran} run now, {result.skipped} "
@@ -262,7 +263,15 @@ def _cmd_plot(args) -> int:
         raise ScenarioError(str(args.folder), "", f"expected a sweep folder, found no {found}")
     try:
         paths = draw_sweep(args.folder, args.x, args.y, args.by)
-    except (pa.ArrowInvalid, ValueError) as exc:
+    except ScenarioError:
+        raise  # a column not in the table: already one line (and a ValueError)
+    except FileNotFoundError as exc:  # a point's events.parquet, for the histograms
+        raise ScenarioError(
+            str(args.folder),
+            "",
+            f"expected a complete sweep folder, found no {exc.filename or exc}",
+        ) from None
+    except (pa.ArrowInvalid, ValueError, OSError) as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ScenarioError(
             str(args.folder), "", f"expected a readable sweep folder: {first}"
@@ -284,19 +293,34 @@ def _cmd_list(args) -> int:
 
 
 def _list_models() -> int:
-    """One line per model: name and origin; a broken plug-in says why it is left out."""
+    """One line per model, delay model and loss model: the scenario key it goes under
+    (``model``, ``channel.delay``, ``channel.loss``), its name and origin; a broken plug-in
+    says why it is left out."""
+    from etcsim.engine.channel import channel_model_entries
     from etcsim.models import model_entries
 
-    entries = model_entries()
-    name_width = max(len(e.name) for e in entries)
-    origin_width = max(len(e.origin) for e in entries)
-    for e in entries:
-        line = f"{e.name:<{name_width}}  {e.origin:<{origin_width}}"
-        print(f"{line}  broken: {e.error}" if e.error else line.rstrip())
+    rows = [("model", e.name, e.origin, e.error) for e in model_entries()]
+    rows += [(f"channel.{e.family}", e.name, e.origin, e.error) for e in channel_model_entries()]
+    widths = [max(len(row[k]) for row in rows) for k in range(3)]
+    for *columns, error in rows:
+        line = "  ".join(f"{c:<{w}}" for c, w in zip(columns, widths, strict=True))
+        print(f"{line}  broken: {error}" if error else line.rstrip())
     return 0
 
 
 _INTERRUPTED = {"run": "no run folder written"}
+
+
+def _show(caught: list[warnings.WarningMessage]) -> None:
+    """Print the warnings a finished command raised, each once. A command that stops with an
+    error prints that one line only: its warnings (numpy's overflow before a solver failure)
+    are the error's symptoms, not news."""
+    seen = set()
+    for w in caught:
+        key = (w.category, str(w.message), w.filename, w.lineno)
+        if key not in seen:
+            seen.add(key)
+            sys.stderr.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -316,8 +340,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     command = commands[args.command]
     try:
-        with limit_threads():
-            return command(args)
+        with limit_threads(), warnings.catch_warnings(record=True) as caught:
+            status = command(args)
+        _show(caught)
+        return status
     except ScenarioError as exc:
         print(exc, file=sys.stderr)
         return 2

@@ -33,3 +33,18 @@ def test_every_public_function_and_class_has_a_docstring():
 def test_every_schema_field_is_documented_in_the_readme():
     """The README's scenario reference is the one generated from the schema."""
     assert reference_markdown() in README.read_text(), "run python tools/readme_reference.py"
+
+
+def test_ci_runs_the_readme_test_command():
+    """`.ci/run` runs the README's test command, step for step, with the pinned installs."""
+    text = README.read_text()
+    block = text.split("Run the whole test suite", 1)[1].split("```bash\n", 1)[1]
+    steps = [s.strip() for s in block.split("\n```", 1)[0].split("&&")]
+    ci = (README.parent / ".ci" / "run").read_text()
+    for step in steps:
+        if step.startswith("pip install") or step.startswith("pytest"):
+            flags = step.split()[1:] if step.startswith("pytest") else step.split()
+            assert all(flag in ci for flag in flags), step
+        else:
+            assert step in ci, step
+    assert "-c constraints.txt" in ci and "ruff format --check" in ci

@@ -13,7 +13,7 @@ import hashlib
 import itertools
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +26,7 @@ __all__ = [
     "MAX_POINTS",
     "SweepPoint",
     "block_axes",
+    "merge_axes",
     "parse_seeds",
     "parse_values",
     "plan_points",
@@ -192,26 +193,32 @@ def plan_points(
     seeds: int | Sequence[int],
     root_seed: int,
     max_points: int = MAX_POINTS,
+    *,
+    sources: Mapping[str, tuple[str, str]] | None = None,
 ) -> list[SweepPoint]:
     """Every (grid x zip) combination times the seeds, each validated and resolved.
 
     `seeds` is a count of seeds spawned from ``SeedSequence(root_seed)``, or the seeds
     themselves, each used as the point's scenario seed. Every grid point gets the same seeds
     (common random numbers), so differences between points are not seed noise. `grid` and
-    `zipped` must not hold ``seed`` (see `block_axes`, `split_arguments`).
+    `zipped` must not hold ``seed`` (see `block_axes`, `split_arguments`). `sources` says
+    where each key's values came from, ``{key: (file, label)}`` (`merge_axes`), for error
+    messages; a key missing there is the block's ``sweep.<axis>.<key>`` in `file`.
 
     Raises
     ------
     ScenarioError
-        For a key or value that does not validate, naming the point's override, or for more
-        than `max_points` points, counted before any is planned.
+        For zipped lists of different lengths, naming the origin of both; for a key or value
+        that does not validate, naming the point's override; for two points that resolve to
+        one scenario; or for more than `max_points` points, counted before any is planned.
     """
-    lengths = {len(v) for v in zipped.values()}
-    if len(lengths) > 1:
-        raise ScenarioError(
-            file, "sweep.zip", f"expected lists of one length, found {sorted(lengths)}"
-        )
-    total = math.prod(len(v) for v in grid.values()) * max(lengths, default=1)
+    where = {k: (file, f"sweep.grid.{k}") for k in grid} | {
+        k: (file, f"sweep.zip.{k}") for k in zipped
+    }
+    where |= {k: v for k, v in (sources or {}).items() if k in where}
+    _check_zip_lengths(zipped, where, file)
+    rows = len(next(iter(zipped.values()))) if zipped else 1
+    total = math.prod(len(v) for v in grid.values()) * rows
     total *= seeds if isinstance(seeds, int) else len(seeds)
     if total > max_points:
         raise ScenarioError(
@@ -225,11 +232,12 @@ def plan_points(
     grid_keys = list(grid)
     combos = list(itertools.product(*(grid[k] for k in grid_keys))) or [()]
     zip_rows = list(zip(*zipped.values(), strict=True)) if zipped else [()]
-    points = []
+    points, seen = [], {}
     for combo in combos:
         for row in zip_rows:
             values = dict(zip(grid_keys, combo, strict=True)) | dict(zip(zipped, row, strict=True))
             overrides = [f"{k}={_format(v)}" for k, v in values.items()]
+            described = ", ".join(overrides) or "the base scenario"
             for seed in seeds:
                 data = apply_overrides(base, overrides)
                 data.pop("sweep", None)
@@ -237,19 +245,65 @@ def plan_points(
                 try:
                     scenario = parse_scenario(data, file)
                 except ScenarioError as exc:
-                    override = ", ".join(overrides) or "the base scenario"
                     raise ScenarioError(
-                        exc.file, exc.key, f"{exc.message} (sweep point {override})"
+                        exc.file, exc.key, f"{exc.message} (sweep point {described})"
                     ) from None
                 resolved = dump_scenario(scenario)
-                points.append(SweepPoint(len(points), values, seed, resolved, point_id(resolved)))
+                point = SweepPoint(len(points), values, seed, resolved, point_id(resolved))
+                if point.id in seen:
+                    raise _same_scenario(seen[point.id], point, where, file)
+                seen[point.id] = point
+                points.append(point)
     return points
+
+
+def _check_zip_lengths(zipped: dict, where: Mapping[str, tuple[str, str]], file: str) -> None:
+    """Refuse zipped lists of different lengths, blaming the values that differ.
+
+    The reference is the first key the block kept (its values not replaced), else the first
+    key; the offender is the first key of another length, the block's kept keys checked first,
+    so values given on the command line are blamed for disagreeing with the block's.
+    """
+    if len({len(v) for v in zipped.values()}) <= 1:
+        return
+    keys = sorted(zipped, key=lambda k: where[k][0] != file)  # stable: the block's first
+    reference = keys[0]
+    offender = next(k for k in keys if len(zipped[k]) != len(zipped[reference]))
+    (ref_file, ref_label), (off_file, off_label) = where[reference], where[offender]
+    ref = ref_label if ref_file == off_file else f"{ref_label} of {ref_file}"
+    raise ScenarioError(
+        off_file,
+        off_label,
+        f"expected {len(zipped[reference])} values, as many as {ref} which it is zipped "
+        f"with, found {len(zipped[offender])}",
+    )
+
+
+def _same_scenario(
+    first: SweepPoint, second: SweepPoint, where: Mapping[str, tuple[str, str]], file: str
+) -> ScenarioError:
+    """Two points that resolve to one scenario (a value given twice, or 1 and 1.0)."""
+    differ = [k for k in first.values if _format(first.values[k]) != _format(second.values[k])]
+    key = (differ or list(first.values) or [None])[0]
+    origin, label = where.get(key, (file, "sweep"))
+
+    def described(point: SweepPoint) -> str:
+        return ", ".join(f"{k}={_format(v)}" for k, v in point.values.items())
+
+    found = (
+        f"{described(first)} and {described(second)}, which resolve to one scenario"
+        if differ
+        else f"{described(first)} twice"
+    )
+    return ScenarioError(origin, label, f"expected distinct sweep points, found {found}")
 
 
 def _check_key(key: str, where: tuple[str, str]) -> None:
     if key == "seed":
         raise ScenarioError(
-            *where, "expected seeds in --seeds or sweep.seeds, found seed as a swept key"
+            *where,
+            "expected seeds in --seeds or sweep.seeds (seeds= in Python), found seed as a swept "
+            "key",
         )
 
 
@@ -262,6 +316,10 @@ def split_arguments(items: Sequence[str], option: str) -> dict[str, str]:
             raise ScenarioError("<command line>", f"--{option} {item}", "expected KEY=V1,V2,...")
         key = key.strip()
         _check_key(key, ("<command line>", f"--{option} {key}"))
+        if key in out:
+            raise ScenarioError(
+                "<command line>", f"--{option} {key}", "expected each key once, found it twice"
+            )
         out[key] = text
     return out
 
@@ -291,3 +349,59 @@ def block_axes(block, file: str, limit: int = MAX_POINTS) -> dict:
             _check_key(key, where)
             axes[option][key] = parse_values(spec, where, limit)
     return axes
+
+
+def merge_axes(
+    block: dict, given: dict, file: str, origin: str, label: str, limit: int = MAX_POINTS
+) -> tuple[dict, dict]:
+    """The swept axes: the block's, each key given by the caller replacing the block's values.
+
+    A given key keeps the block's axis: a ``--grid`` key that the block zips stays zipped with
+    the block's other zipped keys (which keep their values, so the lengths must agree; see
+    `plan_points`). A ``--zip`` key is zipped, taken out of the block's grid if it was there.
+    A key the block does not sweep goes on the axis it was given on.
+
+    Parameters
+    ----------
+    block : dict
+        `block_axes` of the scenario's ``sweep:`` block, ``{"grid": {...}, "zip": {...}}``.
+    given : dict
+        The caller's ``{"grid": {key: spec}, "zip": {key: spec}}``, specs as `parse_values`
+        takes them.
+    file : str
+        The scenario file, origin of the block's values.
+    origin, label : str
+        Origin of the given values (``"<command line>"``) and the pattern of their label, with
+        ``{option}`` and ``{key}`` fields (``"--{option} {key}"``).
+    limit : int
+        The most values one range may give.
+
+    Returns
+    -------
+    axes : dict
+        ``{"grid": {key: values}, "zip": {key: values}}``.
+    sources : dict
+        ``{key: (file, label)}``: where each swept key's values came from.
+
+    Raises
+    ------
+    ScenarioError
+        For a value that does not parse, ``seed`` as a key, or a key given on both axes.
+    """
+    axes = {option: dict(block.get(option, {})) for option in ("grid", "zip")}
+    sources = {k: (file, f"sweep.{option}.{k}") for option in axes for k in axes[option]}
+    options = {}
+    for option in ("grid", "zip"):
+        for key, spec in given.get(option, {}).items():
+            where = (origin, label.format(option=option, key=key))
+            _check_key(key, where)
+            if key in options:
+                first = label.format(option=options[key], key=key)
+                raise ScenarioError(*where, f"expected each key once, found it also as {first}")
+            options[key] = option
+            values = parse_values(spec, where, limit)
+            axis = "zip" if option == "zip" or key in axes["zip"] else "grid"
+            axes["grid" if axis == "zip" else "zip"].pop(key, None)
+            axes[axis][key] = values
+            sources[key] = where
+    return axes, sources

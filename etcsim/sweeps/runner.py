@@ -3,9 +3,10 @@
 Each point runs in a worker from its resolved scenario text alone (`run_point`): the worker
 parses it, builds its own behaviours and CasADi solvers, simulates and writes
 ``DIR/points/<point-id>/`` atomically; no solver object ever crosses a process. A point whose
-folder holds a ``summary.json`` is finished and skipped, so a killed sweep resumes where it
-stopped. ``DIR/summary.parquet`` gathers every point's summary in point order, whatever the
-executor and the order of completion.
+folder holds a readable ``summary.json`` and every table its scenario writes is finished and
+skipped, so a killed sweep resumes where it stopped; any other runs again.
+``DIR/summary.parquet`` gathers every point's summary in point order, whatever the executor
+and the order of completion.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,24 +31,30 @@ import yaml
 from etcsim.errors import ScenarioError
 from etcsim.sweeps.grid import SweepPoint
 
-__all__ = ["SweepResult", "executor", "run_point", "run_sweep", "summary_table"]
+__all__ = ["SweepResult", "computed_by", "executor", "run_point", "run_sweep", "summary_table"]
 
 
-def run_point(resolved: str, folder: str) -> dict:
+def run_point(resolved: str, folder: str, claimant: str = "") -> dict:
     """Worker entry point: simulate one resolved scenario and write its run folder.
 
     The point is claimed first with an exclusive lock on ``<folder>.lock`` (`_claimed`), so two
     processes never compute one point: one that finds the point finished once it holds the
-    lock (another process wrote it meanwhile) returns that summary.
+    lock (another process wrote it meanwhile) returns that summary. One that computes it
+    writes `claimant` into the lock file first, so its sweep counts the points it computed
+    (`computed_by`), even those whose result it never received (an interrupted sweep).
     """
     from etcsim.results import write_run
     from etcsim.runner import simulate
     from etcsim.scenario.loader import parse_scenario
 
-    with _claimed(Path(f"{folder}.lock")):
-        done = _finished(Path(folder))
+    lock = Path(f"{folder}.lock")
+    with _claimed(lock) as fd:
+        done = _finished(Path(folder), resolved)
         if done is not None:
             return done
+        os.ftruncate(fd, 0)
+        os.lseek(fd, 0, os.SEEK_SET)
+        os.write(fd, claimant.encode())
         scenario = parse_scenario(
             yaml.safe_load(resolved), str(Path(folder) / "scenario.resolved.yaml")
         )
@@ -59,20 +67,28 @@ def run_point(resolved: str, folder: str) -> dict:
 def _claimed(lock: Path):
     """Hold an exclusive `fcntl.flock` on `lock` (waiting for it); released on exit or death.
 
-    A lock dies with its holder, so a killed sweep never leaves a point claimed. Where
-    `fcntl` is missing (Windows) points are not claimed.
+    Yields the lock file's descriptor. A lock dies with its holder, so a killed sweep never
+    leaves a point claimed. Where `fcntl` is missing (Windows) points are not claimed.
     """
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX
-        yield
-        return
     fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o644)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            pass
+        else:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield fd
     finally:
         os.close(fd)
+
+
+def computed_by(folder: Path) -> str:
+    """The claimant that computed the point `folder` (`run_point`), or "" if unknown."""
+    try:
+        return Path(f"{folder}.lock").read_text()
+    except (OSError, UnicodeDecodeError):
+        return ""
 
 
 _PR_SET_PDEATHSIG = 1
@@ -124,9 +140,34 @@ DASK_CONNECT_TIMEOUT = 10.0
 """Seconds to reach a Dask scheduler before giving up with one line."""
 
 
+def _start_quiet_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker, unless running, without its leak warning.
+
+    The pool's two queues hold five named POSIX semaphores (their locks and the call queue's
+    bound): under the spawn start method each worker opens them by name, so they are
+    registered with the tracker, a process that unlinks what is left when the sweep ends. A
+    SIGKILLed sweep cannot unregister them; the tracker unlinks them and warns "There appear
+    to be 5 leaked semaphore objects", noise after a kill. The tracker takes its warning
+    filters from the ``-W`` options of the process that starts it, hence the option added
+    while it starts (the filters of this process are not changed). A tracker already started
+    by other code in this process keeps its own filters.
+    """
+    if os.name != "posix":  # pragma: no cover - no semaphore names to track
+        return
+    from multiprocessing import resource_tracker
+
+    option = "ignore:resource_tracker:UserWarning"
+    sys.warnoptions.append(option)
+    try:
+        resource_tracker.ensure_running()
+    finally:
+        sys.warnoptions.remove(option)
+
+
 @contextlib.contextmanager
 def _executor(workers: int, dask: str | None):
     if dask is None:
+        _start_quiet_resource_tracker()
         context = multiprocessing.get_context("spawn")
         pool = cf.ProcessPoolExecutor(
             max_workers=workers,
@@ -180,7 +221,11 @@ def _executor(workers: int, dask: str | None):
 
 @dataclass(frozen=True)
 class SweepResult:
-    """What a sweep did: its folder, its points, how many ran now and how many were skipped."""
+    """What a sweep did: its folder, its points, how many it ran and how many were done.
+
+    `ran` counts the points this sweep computed; `skipped` the others, found finished at the
+    start or computed meanwhile by another process sharing the folder.
+    """
 
     out: Path
     points: list[SweepPoint]
@@ -252,57 +297,85 @@ def run_sweep(
     folder.mkdir(parents=True, exist_ok=True)
     for p in points:
         recover(folder / p.id)  # hidden folders of writers that were killed
-    summaries = {p.id: _finished(folder / p.id) for p in points}
+    summaries = {p.id: _finished(folder / p.id, p.resolved) for p in points}
     todo = [p for p in points if summaries[p.id] is None]
-    skipped = len(points) - len(todo)
+    claimant = f"{os.getpid()}-{uuid.uuid4().hex}"
     bar = tqdm(
         total=len(points),
-        initial=skipped,
+        initial=len(points) - len(todo),
         unit="point",
         disable=not progress or None,
         desc="sweep",
         leave=False,
     )
+
+    def collect() -> int:
+        """Read the points of `todo` back from disk; how many this sweep computed."""
+        summaries.update({p.id: _finished(folder / p.id, p.resolved) for p in todo})
+        return sum(
+            summaries[p.id] is not None and computed_by(folder / p.id) == claimant for p in todo
+        )
+
     try:
         with bar:
-            _run_points(todo, folder, workers, dask, bar)
+            _run_points(todo, folder, workers, dask, bar, claimant)
     except KeyboardInterrupt:
-        summaries.update({p.id: _finished(folder / p.id) for p in todo})
+        ran = collect()
         done = [p for p in points if summaries[p.id] is not None]
         if done:
             _write_summary(out, done, summaries, meta)
         raise KeyboardInterrupt(
-            f"{len(done)} of {len(points)} points finished, their summary in "
-            f"{out / 'summary.parquet'}; the same command resumes the sweep"
+            f"{len(done)} of {len(points)} points finished ({ran} run now, {len(done) - ran} "
+            f"already done), their summary in {out / 'summary.parquet'}; the same command "
+            "resumes the sweep"
         ) from None
-    summaries.update({p.id: _finished(folder / p.id) for p in todo})
+    ran = collect()
     table = _write_summary(out, points, summaries, meta)
     draw_sweep(out)
-    return SweepResult(out, list(points), len(todo), skipped, table)
+    return SweepResult(out, list(points), ran, len(points) - ran, table)
 
 
-def _finished(point: Path) -> dict | None:
-    """The summary of a finished point, or None: missing, or damaged (the point runs again)."""
+_TABLES = ("events", "signals", "records")
+"""The tables of every run folder (`etcsim.results.write_run`); ``estimates`` unless
+``output.estimates`` is false."""
+
+
+def _finished(point: Path, resolved: str) -> dict | None:
+    """The summary of a finished point, or None: missing, damaged or missing a table (the
+    point runs again). `resolved` is the point's scenario, which says what tables it writes."""
     try:
         summary = json.loads((point / "summary.json").read_text())
     except (OSError, ValueError):
         return None
     if not isinstance(summary, dict) or not {"totals", "metrics"} <= summary.keys():
         return None
+    output = (yaml.safe_load(resolved) or {}).get("output") or {}
+    tables = _TABLES + (("estimates",) if output.get("estimates", True) else ())
+    try:
+        for name in tables:
+            pq.read_metadata(point / f"{name}.parquet")
+    except (OSError, pa.ArrowInvalid):
+        return None
+    if not (point / "scenario.resolved.yaml").is_file():
+        return None
     return summary
 
 
-def _run_points(todo: Sequence[SweepPoint], folder: Path, workers: int, dask, bar) -> None:
+def _run_points(
+    todo: Sequence[SweepPoint], folder: Path, workers: int, dask, bar, claimant: str
+) -> None:
     """Run `todo` here (one worker, no Dask) or on an executor, advancing `bar` per point."""
     if todo and workers == 1 and dask is None:
         # One worker: the points run here, in order. No process starts, and a script or a
         # notebook that runs the sweep is not re-imported by spawned children.
         for p in todo:
-            run_point(p.resolved, str(folder / p.id))
+            run_point(p.resolved, str(folder / p.id), claimant)
             bar.update(1)
     elif todo:
         with executor(workers, dask) as pool:
-            futures = [pool.submit(run_point, p.resolved, str(folder / p.id)) for p in todo]
+            futures = [
+                pool.submit(run_point, p.resolved, str(folder / p.id), claimant) for p in todo
+            ]
             for future in cf.as_completed(futures):
                 future.result()
                 bar.update(1)

@@ -352,3 +352,37 @@ def test_an_explicit_sampling_period_in_the_file_wins(tmp_path, capsys):
     again.write_text(resolved)
     assert cli.main(["validate", str(again), "--set", "cpf.tick=0.4"]) == 0
     assert yaml.safe_load(capsys.readouterr().out)["monitoring"]["Ts"] == 0.05
+
+
+def test_warnings_of_a_failing_command_are_not_printed(capsys, monkeypatch):
+    """A command that stops with an etcsim error prints its one line only (numpy's overflow
+    warnings before a solver failure are its symptoms); a command that finishes prints each
+    distinct warning once, after its output."""
+    import warnings
+
+    import etcsim.cli as cli
+    from etcsim.errors import SolverError
+
+    def failing(args):
+        for _ in range(3):
+            warnings.warn("overflow encountered in multiply", RuntimeWarning, stacklevel=1)
+        raise SolverError(1.5, "RK45", "non-finite right-hand side")
+
+    def finishing(args):
+        for _ in range(3):
+            warnings.warn("overflow encountered in multiply", RuntimeWarning, stacklevel=1)
+        print("done")
+        return 0
+
+    monkeypatch.setattr(cli, "_cmd_validate", failing)
+    assert cli.main(["validate", "rendezvous"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "error: solver RK45 failed at t=1.5 s: non-finite right-hand side; check the model's "
+        "right-hand side there, or solver.method"
+    ]
+    monkeypatch.setattr(cli, "_cmd_validate", finishing)
+    assert cli.main(["validate", "rendezvous"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out == "done\n"
+    assert captured.err.count("RuntimeWarning: overflow encountered in multiply") == 1
