@@ -357,7 +357,7 @@ def run_planned_sweep(
     origin, the key's pattern (``{option}`` and ``{key}`` fields) and the seeds' key. Every
     point is validated before any runs.
     """
-    from etcsim.models import MODELS
+    from etcsim.mechanisms import MECHANISMS
     from etcsim.sweeps.grid import MAX_POINTS, block_axes, merge_axes, parse_seeds, plan_points
     from etcsim.sweeps.runner import run_sweep
 
@@ -382,7 +382,7 @@ def run_planned_sweep(
     root = seed if seed is not None else parsed.seed
     points = plan_points(base, file, axes["grid"], axes["zip"], seeds, root, limit, sources=sources)
     model = base.get("model")
-    mechanism = MODELS[model]
+    mechanism = MECHANISMS[model]
     meta = {
         "scenario": base.get("name"),
         "model": model,

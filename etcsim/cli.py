@@ -14,7 +14,7 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from etcsim.errors import EtcsimError, ScenarioError
+from etcsim.errors import EtcsimError, ScenarioError, ScenarioWarning
 from etcsim.shipped import resolve_scenario as _resolve
 from etcsim.shipped import shipped_scenarios
 from etcsim.threads import limit_threads
@@ -114,11 +114,12 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--x", help="column for the x axis (default: the model's error metric)")
     pl.add_argument("--y", help="column for the y axis (default: the model's message metric)")
     pl.add_argument("--by", help="one curve per value of this column")
-    ls = sub.add_parser("list", help="list the shipped scenarios, or the models")
+    ls = sub.add_parser("list", help="list the shipped scenarios, or the models and channel models")
     ls.add_argument(
         "--models",
         action="store_true",
-        help="list the models instead: built-in, or the plug-in's distribution and version",
+        help="list the models, delay models and loss models instead: built-in, or the "
+        "plug-in's distribution and version",
     )
     return parser
 
@@ -163,12 +164,12 @@ def _cmd_validate(args) -> int:
 
 def _mechanism_with(args, attribute: str, what: str):
     """The scenario of `args` and its mechanism, which must provide `attribute`."""
-    from etcsim.models import MODELS
+    from etcsim.mechanisms import MECHANISMS
     from etcsim.scenario import load_scenario
 
     path = _resolve(args.scenario)
     scenario = load_scenario(path, args.overrides)
-    mechanism = MODELS[scenario.model]
+    mechanism = MECHANISMS[scenario.model]
     if not hasattr(mechanism, attribute):
         raise ScenarioError(
             str(path), "model", f"expected a model with {what}, found {scenario.model!r}"
@@ -297,9 +298,9 @@ def _list_models() -> int:
     (``model``, ``channel.delay``, ``channel.loss``), its name and origin; a broken plug-in
     says why it is left out."""
     from etcsim.engine.channel import channel_model_entries
-    from etcsim.models import model_entries
+    from etcsim.mechanisms import mechanism_entries
 
-    rows = [("model", e.name, e.origin, e.error) for e in model_entries()]
+    rows = [("model", e.name, e.origin, e.error) for e in mechanism_entries()]
     rows += [(f"channel.{e.family}", e.name, e.origin, e.error) for e in channel_model_entries()]
     widths = [max(len(row[k]) for row in rows) for k in range(3)]
     for *columns, error in rows:
@@ -320,6 +321,9 @@ def _show(caught: list[warnings.WarningMessage]) -> None:
         key = (w.category, str(w.message), w.filename, w.lineno)
         if key not in seen:
             seen.add(key)
+            if issubclass(w.category, ScenarioWarning):  # a relaxed rule: one line, like errors
+                sys.stderr.write(f"warning: {w.message}\n")
+                continue
             sys.stderr.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno))
 
 

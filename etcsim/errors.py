@@ -10,6 +10,7 @@ __all__ = [
     "EtcsimError",
     "FilterDivergence",
     "ScenarioError",
+    "ScenarioWarning",
     "SchedulingError",
     "SolverError",
     "ZenoError",
@@ -45,6 +46,24 @@ class ScenarioError(EtcsimError, ValueError):
     def __str__(self) -> str:
         where = f"{self.file}: {self.key}" if self.key else self.file
         return f"error: {where}: {self.message}"
+
+
+class ScenarioWarning(UserWarning):
+    """A scenario rule the scenario chose to relax (``channel.mac.on_violation: warn``): the
+    CLI prints it as one line ``warning: <file>: <key.path>: <message>``.
+
+    Parameters
+    ----------
+    file : str
+        The scenario file.
+    key : str
+        Dotted key path of the entry.
+    message : str
+        What was expected and what was found.
+    """
+
+    def __init__(self, file: str, key: str, message: str) -> None:
+        super().__init__(f"{file}: {key}: {message}")
 
 
 class SchedulingError(EtcsimError, RuntimeError):

@@ -1,6 +1,6 @@
 """Loading plug-ins from entry points: where each one comes from, and why one is left out.
 
-The mechanism registry (`etcsim.models`) and the channel model families
+The mechanism registry (`etcsim.mechanisms`) and the channel model families
 (`etcsim.engine.channel`) share these helpers, so a broken plug-in reads the same everywhere:
 ``plug-in 'NAME = module:object' (DISTRIBUTION VERSION): REASON``, one line.
 """

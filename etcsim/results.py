@@ -45,7 +45,7 @@ import pyarrow.parquet as pq
 
 from etcsim import __version__
 from etcsim.errors import ScenarioError
-from etcsim.models import MODELS
+from etcsim.mechanisms import MECHANISMS
 from etcsim.runner import RunResult, simulate
 from etcsim.scenario.loader import dump_scenario
 
@@ -156,17 +156,36 @@ def recover(out: Path) -> None:
 def draw_figures(result: RunResult, folder: Path) -> list[Path]:
     """The model's figures of `result` in `folder`, with the comparison runs they ask for.
 
-    A mechanism that defines ``companions(scenario) -> {label: Scenario}`` (consensus: the same
-    scenario under the other communication laws, for Fig. 2.8) gets those scenarios simulated
-    here and passed as ``companions={label: RunResult}``; mechanisms never run the runner.
+    A mechanism with the optional hook ``companions(scenario) -> {label: Scenario}``
+    (consensus: the same scenario under the other communication laws, for Fig. 2.8) gets those
+    scenarios simulated here and passed as ``companions={label: RunTables}``, the others
+    ``companions=None`` (`etcsim.mechanisms.Mechanism.figures`); mechanisms never run the
+    runner.
+
+    A run with ``channel.mac`` adds ``network_timeline.png`` (spec 07 §10.3) after them.
     """
-    mechanism = MODELS[result.scenario.model]
-    tables = (result.scenario, result.topology, result.events, result.signals, result.records)
-    if not hasattr(mechanism, "companions"):
-        return mechanism.figures(*tables, folder)
-    wanted = mechanism.companions(result.scenario)
-    runs = {label: simulate(other) for label, other in wanted.items()}
-    return mechanism.figures(*tables, folder, companions=runs)
+    mechanism = MECHANISMS[result.scenario.model]
+    companions = None
+    if hasattr(mechanism, "companions"):
+        wanted = mechanism.companions(result.scenario)
+        companions = {label: simulate(other).tables for label, other in wanted.items()}
+    paths = mechanism.figures(result.scenario, result.tables, folder, companions=companions)
+    channel = result.scenario.channel
+    if channel.network:
+        from etcsim.network.timeline import draw_timeline  # matplotlib, with --plot only
+
+        window = result.scenario.output.network_window
+        timeline = draw_timeline(
+            result.events,
+            result.topology.n,
+            result.scenario.horizon,
+            channel.mac,
+            channel.phy,
+            window,
+            folder / "network_timeline.png",
+        )
+        paths = [*paths, timeline]
+    return paths
 
 
 def check_out(out: Path) -> Path:

@@ -1,22 +1,23 @@
 """Run one scenario: build the topology and behaviours, simulate, compute the summary.
 
-A mechanism whose ``metrics`` has an ``estimates`` parameter gets the estimates table there
-(`etcsim.models`); the others are called as before, so plug-ins need not change.
+The mechanism's ``metrics`` receives the run as one `etcsim.mechanisms.RunTables`. A run with
+``channel.mac`` also gets the ``network`` block of spec 07 §10.1 in its summary; a mechanism
+with the optional hook ``messages(scenario) -> {kind: MessageSpec}`` sizes its messages
+(spec 07 §2.1).
 """
 
 from __future__ import annotations
 
-import inspect
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import pyarrow as pa
 
 from etcsim.analysis.metrics import event_summary
 from etcsim.engine.simulation import SeedTree, Simulation
 from etcsim.engine.topology import Topology
-from etcsim.models import MODELS
+from etcsim.mechanisms import MECHANISMS, RunTables
 from etcsim.scenario.schema import Scenario
 from etcsim.threads import limit_threads
 
@@ -29,7 +30,8 @@ class RunResult:
 
     ``estimates`` is the long table of the agents' estimates of their neighbours, one row per
     (t, agent, neighbour) (`etcsim.engine.trace.Trace.estimates_table`): only its key columns
-    when the run recorded none.
+    when the run recorded none. ``reports`` maps agent ids to what each behaviour's
+    ``report()`` returned.
     """
 
     scenario: Scenario
@@ -40,6 +42,14 @@ class RunResult:
     estimates: pa.Table
     summary: dict
     violations: tuple[tuple[float, int, str, float], ...] = ()
+    reports: dict = field(default_factory=dict)
+
+    @property
+    def tables(self) -> RunTables:
+        """The run as its mechanism's hooks receive it."""
+        return RunTables(
+            self.topology, self.events, self.signals, self.records, self.estimates, self.reports
+        )
 
 
 def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None) -> RunResult:
@@ -50,7 +60,7 @@ def simulate(scenario: Scenario, progress: Callable[[float], None] | None = None
 
 
 def _simulate(scenario: Scenario, progress: Callable[[float], None] | None) -> RunResult:
-    mechanism = MODELS[scenario.model]
+    mechanism = MECHANISMS[scenario.model]
     seeds = SeedTree(scenario.seed)
     topology = Topology.from_spec(scenario.graph, seeds.sequence(SeedTree.TOPOLOGY, 0))
     changes = [
@@ -60,6 +70,7 @@ def _simulate(scenario: Scenario, progress: Callable[[float], None] | None) -> R
     behaviours = mechanism.behaviours(
         scenario, topology, [topology, *(tp for _, tp in changes)], seeds
     )
+    messages = mechanism.messages(scenario) if hasattr(mechanism, "messages") else None
     sim = Simulation(
         behaviours,
         topology,
@@ -70,6 +81,7 @@ def _simulate(scenario: Scenario, progress: Callable[[float], None] | None) -> R
         scenario.output.dt,
         changes,
         progress,
+        messages,
     )
     trace = sim.run()
     events, signals, records = trace.events_table(), trace.signals_table(), trace.records_table()
@@ -80,9 +92,8 @@ def _simulate(scenario: Scenario, progress: Callable[[float], None] | None) -> R
     per_agent = Counter(v[1] for v in trace.violations)
     for i, counts in agents.items():
         counts["violations"] = per_agent[int(i) - 1]
-    takes_estimates = "estimates" in inspect.signature(mechanism.metrics).parameters
-    extra = {"estimates": estimates} if takes_estimates else {}
-    metrics = mechanism.metrics(scenario, topology, events, signals, records, reports, **extra)
+    tables = RunTables(topology, events, signals, records, estimates, reports)
+    metrics = mechanism.metrics(scenario, tables)
     for i, values in metrics.pop("agents", {}).items():
         agents[i].update(values)
     summary = {
@@ -95,5 +106,9 @@ def _simulate(scenario: Scenario, progress: Callable[[float], None] | None) -> R
         "metrics": metrics,
         "solver": dict(sorted(trace.counters.items())),
     }
+    if sim.medium is not None:
+        summary["network"] = sim.medium.summary(events)
     violations = tuple(trace.violations)
-    return RunResult(scenario, topology, events, signals, records, estimates, summary, violations)
+    return RunResult(
+        scenario, topology, events, signals, records, estimates, summary, violations, reports
+    )

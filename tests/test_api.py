@@ -8,13 +8,17 @@ import sys
 from pathlib import Path
 
 import networkx as nx
+import numpy as np
 import pyarrow.compute as pc
 import pytest
 
 import etcsim
+from etcsim.analysis.figures import kept_figures
+from etcsim.analysis.metrics import broadcast_times
 from etcsim.cli import main
 from etcsim.runner import simulate
 from tests.conftest import SCENARIOS, scenario
+from tests.figure_contents import drawn
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -63,8 +67,31 @@ def test_write_and_figures_of_an_in_memory_run(tmp_path):
     r = etcsim.run("consensus_six_agents", overrides={"horizon": 0.5})
     folder = r.write(tmp_path / "run")
     assert (folder / "summary.json").is_file() and (folder / "records.parquet").is_file()
-    names = sorted(p.name for p in r.figures(tmp_path / "figs"))
-    assert names == ["broadcasts.png", "errors.png", "states.png", "xi.png"]
+    with kept_figures() as kept:
+        paths = r.figures(tmp_path / "figs")
+    figs = drawn(paths, kept, tmp_path / "figs")
+    assert sorted(figs) == ["broadcasts.png", "errors.png", "states.png", "xi.png"]
+    n, k = 6, 51  # six agents of four states, 0.5 s on the 0.01 s grid
+    sent = broadcast_times(r.events, n)
+    states = figs["states.png"]
+    assert [panel.ylabel for panel in states] == ["x_1", "x_2", "x_3", "x_4"]
+    assert states[0].legend == tuple(f"agent {i}" for i in range(1, n + 1))
+    assert all([m for _, m in panel.lines] == [k] * n for panel in states)
+    (raster,) = figs["broadcasts.png"]
+    assert raster.title == f"Broadcasts ({sum(t.size for t in sent)} in all)"
+    raster_lines = kept[tmp_path / "figs" / "broadcasts.png"].axes[0].lines
+    for line, t in zip(raster_lines, sent, strict=True):
+        np.testing.assert_array_equal(line.get_xdata(), t)
+    # Fig. 2.7b: per agent, ||e_i|| on the grid plus a peak and a zero at each broadcast.
+    errors = figs["errors.png"]
+    assert [panel.ylabel for panel in errors] == [f"agent {i}" for i in range(1, n + 1)]
+    for panel, t in zip(errors, sent, strict=True):
+        assert panel.lines == (("||e_i||", k + 2 * t.size), ("h_i", k))
+    (xi,) = figs["xi.png"]
+    assert xi.yscale == "log" and xi.title == "Synchronisation error (Fig. 2.8)"
+    assert xi.legend == ("etc_a (this run)", "continuous", "etc_b")
+    assert xi.labelled == dict.fromkeys(xi.legend, k)
+    assert [m for _, m in xi.lines[3:]] == [2, 2]  # r1 and r2 as horizontal lines
 
 
 def test_errors_are_the_one_line_classes_with_file_and_key():

@@ -8,11 +8,13 @@ import pyarrow.parquet as pq
 import pytest
 
 import etcsim
-from etcsim.analysis.metrics import estimate_gaps, max_estimate_gap, signal_matrix
+from etcsim.analysis.figures import kept_figures
+from etcsim.analysis.metrics import broadcast_times, estimate_gaps, max_estimate_gap, signal_matrix
 from etcsim.engine import ChannelSpec, Topology
 from etcsim.results import write_run
 from etcsim.runner import simulate
 from tests.conftest import Ticker, run_behaviours, scenario
+from tests.figure_contents import panels
 
 # summary["metrics"] of 57140f7, where the estimates were est<j> columns of signals.parquet.
 METRICS_BEFORE = {
@@ -172,7 +174,20 @@ def test_sweep_points_write_the_table(tmp_path):
 
 
 def test_cpf_figures_still_draw(tmp_path):
-    """--plot of the coordination model: its figures, estimation errors included."""
-    etcsim.run("cpf_delay_coordination", overrides={"horizon": 30.0}, out=tmp_path, plot=True)
+    """--plot of the coordination model: its figures, estimation errors included, drawn
+    per vehicle on the 0.5 s grid (61 points in 30 s) with a tooth at each broadcast."""
+    with kept_figures() as kept:
+        run = etcsim.run(
+            "cpf_delay_coordination", overrides={"horizon": 30.0}, out=tmp_path, plot=True
+        )
     names = sorted(p.name for p in (tmp_path / "figures").iterdir())
     assert names == ["broadcasts.png", "estimation_errors.png", "gammas.png"]
+    figs = {path.name: panels(fig) for path, fig in kept.items()}
+    assert sorted(figs) == names
+    n, k = 5, 61
+    (gammas,) = figs["gammas.png"]
+    assert gammas.lines == tuple((f"vehicle {i}", k) for i in range(1, n + 1))
+    errors = figs["estimation_errors.png"]
+    assert errors[0].legend == ("|gamma - gammahat|", "eta")
+    for panel, t in zip(errors, broadcast_times(run.events, n), strict=True):
+        assert panel.lines == (("|gamma - gammahat|", k + 2 * t.size), ("eta", k))

@@ -12,7 +12,7 @@ HEAVY = ("matplotlib", "casadi", "networkx", "numba", "scipy.integrate")
 
 SNIPPET = """
 import sys
-import etcsim.cli, etcsim.models
+import etcsim.cli, etcsim.mechanisms
 from etcsim.runner import simulate
 from etcsim.scenario import load_scenario
 simulate(load_scenario({path!r}))
@@ -34,7 +34,11 @@ def test_figures_still_draw(tmp_path):
     """The lazy pyplot still gives figures (Agg backend, no screen)."""
     import numpy as np
 
-    from etcsim.analysis.figures import plot_trajectories
+    from etcsim.analysis.figures import kept_figures, plot_trajectories
+    from tests.figure_contents import drawn
 
-    path = plot_trajectories(np.zeros((2, 3, 2)), tmp_path / "x.png", "t")
-    assert path.stat().st_size > 0
+    with kept_figures() as kept:
+        path = plot_trajectories(np.zeros((2, 3, 2)), tmp_path / "x.png", "t")
+    (panel,) = drawn([path], kept, tmp_path)["x.png"]
+    assert panel.title == "t" and panel.legend == ("agent 1", "agent 2", "agent 3")
+    assert [n for _, n in panel.lines] == [2, 1, 1] * 3  # path, start, end per agent

@@ -91,6 +91,7 @@ def test_ctrl_c_in_an_mpc_solve_stops_the_cpf_run(monkeypatch, tmp_path, capsys)
     assert not out.exists()
 
 
+@pytest.mark.timeout(300)  # a process that ignores SIGINT times the test out
 def test_ctrl_c_on_a_long_consensus_run_is_one_line(tmp_path):
     """SIGINT to a running process, at ten instants through its first compiled segments
     (numba's dispatch turned one that landed there into a SystemError, exit 1): exit 130, one
@@ -106,7 +107,7 @@ def test_ctrl_c_on_a_long_consensus_run_is_one_line(tmp_path):
         )
         time.sleep(delay)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
+        _, err = proc.communicate()
         assert proc.returncode == 130, f"SIGINT after {delay:.1f} s: {err}"
         assert err.splitlines() == ["error: interrupted; no run folder written"]
         assert not out.exists()

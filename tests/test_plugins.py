@@ -23,7 +23,7 @@ import yaml
 
 from etcsim.engine import Topology
 from etcsim.engine.channel import BUILTIN_DELAYS, BUILTIN_LOSSES
-from etcsim.models import BUILTIN_MODELS
+from etcsim.mechanisms import BUILTIN_MECHANISMS
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "tools" / "examples" / "custom_mechanism"
@@ -35,8 +35,8 @@ BROKEN = {
         "ModuleNotFoundError: No module named 'etcsim_no_such_module'"
     ),
     "no_contract = json:JSONDecoder": (
-        "expected a mechanism, found an object without Params, check, behaviours, metrics, "
-        "figures, error_metric, has_positions"
+        "expected a mechanism, found an object without Params, error_metric, check, "
+        "has_positions, behaviours, metrics, figures"
     ),
     "rendezvous = json:JSONDecoder": (
         "expected a new model name, found 'rendezvous', a model name in use"
@@ -123,7 +123,7 @@ def test_list_models_names_each_origin_and_each_broken_plugin(site, tmp_path):
     rows = [line.split() for line in lines]
     keys = [row[0] for row in rows]
     families = [
-        ("model", list(BUILTIN_MODELS), BROKEN),
+        ("model", list(BUILTIN_MECHANISMS), BROKEN),
         ("channel.delay", list(BUILTIN_DELAYS), BROKEN_CHANNEL["etcsim.delays"]),
         ("channel.loss", list(BUILTIN_LOSSES), BROKEN_CHANNEL["etcsim.losses"]),
     ]
@@ -266,7 +266,7 @@ def test_a_scenario_on_a_broken_plugin_is_one_line_on_model(site, tmp_path):
     done = _etcsim(site, "validate", str(path), cwd=tmp_path)
     assert done.returncode == 2
     assert done.stderr.splitlines() == [
-        f"error: {path}: model: expected one of {', '.join(BUILTIN_MODELS)}, "
+        f"error: {path}: model: expected one of {', '.join(BUILTIN_MECHANISMS)}, "
         "double_integrator, found 'no_contract' (plug-in 'no_contract = json:JSONDecoder' "
         f"(etcsim-broken-plugin 0.0.1): {BROKEN['no_contract = json:JSONDecoder']})"
     ]
@@ -288,14 +288,14 @@ def test_sweep_workers_find_the_plugin(site, tmp_path):
 
 
 def test_discovery_is_lazy(site, tmp_path):
-    """`import etcsim` and `etcsim.models` import no plug-in, nor does a scenario on built-in
+    """`import etcsim` and `etcsim.mechanisms` import no plug-in, nor does a scenario on built-in
     channel models; the first look-up of a plug-in's name does."""
     script = (
-        "import sys, etcsim, etcsim.models\n"
+        "import sys, etcsim, etcsim.mechanisms\n"
         "from etcsim.engine.channel import DELAY_MODELS\n"
         "from etcsim.scenario import load_scenario\n"
         "assert 'etcsim_double_integrator' not in sys.modules\n"
-        "assert 'double_integrator' in etcsim.models.MODELS\n"
+        "assert 'double_integrator' in etcsim.mechanisms.MECHANISMS\n"
         "assert 'etcsim_double_integrator' in sys.modules\n"
         f"load_scenario({str(RENDEZVOUS)!r})\n"
         "assert 'etcsim_channel_example' not in sys.modules\n"

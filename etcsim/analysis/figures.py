@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import functools
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 
 __all__ = [
+    "kept_figures",
     "plot_components",
     "plot_errors",
     "plot_raster",
@@ -17,6 +21,9 @@ __all__ = [
     "pyplot",
     "save_figure",
 ]
+
+_KEPT: contextvars.ContextVar[dict | None] = contextvars.ContextVar("kept_figures", default=None)
+"""Where `save_figure` files the figures it writes, inside `kept_figures` (else None)."""
 
 
 @functools.cache
@@ -41,11 +48,33 @@ def __getattr__(name: str):
 
 
 def save_figure(fig, path: Path) -> Path:
-    """Lay out, write as PNG (without a software stamp, so bytes do not depend on it), close."""
+    """Lay out, write as PNG (without a software stamp, so bytes do not depend on it), close.
+
+    Inside `kept_figures` the closed figure, which keeps its axes and artists, is filed under
+    `path`.
+    """
     fig.tight_layout()
     fig.savefig(path, dpi=120, metadata={"Software": None})
     pyplot().close(fig)
+    kept = _KEPT.get()
+    if kept is not None:
+        kept[Path(path)] = fig
     return path
+
+
+@contextlib.contextmanager
+def kept_figures() -> Iterator[dict[Path, object]]:
+    """Keep every figure `save_figure` writes in the block: ``{path: matplotlib Figure}``.
+
+    The seam through which tests read what a figure holds (axes, lines, labels) rather than
+    its PNG bytes; the files written are the same.
+    """
+    kept: dict[Path, object] = {}
+    token = _KEPT.set(kept)
+    try:
+        yield kept
+    finally:
+        _KEPT.reset(token)
 
 
 def plot_trajectories(x: np.ndarray, path: Path, title: str) -> Path:

@@ -130,11 +130,12 @@ def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:
     When the broadcasts carry more than one message kind (``msg_kind``), totals and agents
     also count ``broadcasts_<kind>`` for each kind, in sorted order after ``broadcasts``.
     """
-    kind = events.column("kind").to_numpy(zero_copy_only=False)
+    # NOTE: the string columns are compared in Arrow, not as numpy arrays of Python strings
+    # (one object per row, the largest temporary of a long run's summary).
+    kind, msg_kind = events.column("kind"), events.column("msg_kind")
     agent = events.column("agent").to_numpy()
-    msg_kind = events.column("msg_kind").to_numpy(zero_copy_only=False)
-    sent = kind == "broadcast"
-    kinds = sorted(set(msg_kind[sent]))
+    sent = _equal(kind, "broadcast")
+    kinds = sorted(pc.unique(msg_kind.filter(pa.array(sent))).to_pylist())
     # A single kind adds no entries, so single-kind summaries keep their shape.
     kinds = kinds if len(kinds) > 1 else []
 
@@ -146,13 +147,14 @@ def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:
     def count(mask: np.ndarray) -> np.ndarray:
         return np.bincount(slot[mask], minlength=n_agents + 1)
 
-    columns = {"broadcasts": sent} | {f"broadcasts_{k}": sent & (msg_kind == k) for k in kinds}
+    columns = {"broadcasts": sent} | {f"broadcasts_{k}": sent & _equal(msg_kind, k) for k in kinds}
+    received = {k: _equal(kind, k) for k in ("deliver", "drop", "stale")}
     totals = {name: int(mask.sum()) for name, mask in columns.items()} | {
-        name: int(np.sum(kind == k))
+        name: int(received[k].sum())
         for name, k in (("deliveries", "deliver"), ("drops", "drop"), ("stale", "stale"))
     }
     per_agent = {name: count(mask) for name, mask in columns.items()}
-    deliveries, drops = count(kind == "deliver"), count(kind == "drop")
+    deliveries, drops = count(received["deliver"]), count(received["drop"])
     agents = {}
     # Inter-event times: gaps between consecutive broadcasts; [t0, t_1] is not counted.
     times = _by_agent(events.column("t").to_numpy()[sent], agent[sent], n_agents)
@@ -165,3 +167,8 @@ def event_summary(events: pa.Table, n_agents: int) -> tuple[dict, dict]:
             "iet_mean": float(iet.mean()) if iet.size else None,
         }
     return totals, agents
+
+
+def _equal(column: pa.ChunkedArray, value: str) -> np.ndarray:
+    """Boolean mask (rows,) of the rows of a string `column` equal to `value`; a null is not."""
+    return pc.fill_null(pc.equal(column, value), False).to_numpy()

@@ -24,6 +24,7 @@ from etcsim.engine.behaviour import (
     CompiledDerivative,
     LtiDynamics,
     Outgoing,
+    PassiveDefaults,
     Reset,
     TickGrid,
     Trigger,
@@ -61,11 +62,11 @@ class ConsensusAgent:
         Exact (M1) or sampled (M2) trigger monitoring, optionally with ZOH control.
     delay_compensation : bool
         Propagate received states over the delay with the nominal model.
-    record_estimates : bool
-        Report the neighbour estimates xhat_ij (`sample_estimates`).
     ubar_step : float
         Step, in s, at which sup ||B u|| is sampled on every segment for the §6.5 bound;
         0 turns that diagnostic off.
+    record_estimates : bool
+        Report the neighbour estimates xhat_ij (`sample_estimates`).
     """
 
     def __init__(
@@ -143,7 +144,8 @@ class ConsensusAgent:
         if z.ndim == 1:
             # NOTE: one instant (root finding, restarts) skips the array path of `state_error`,
             # bitwise equal to it: up to two components in plain floats (one rounding per term
-            # in any order), more by the same einsum sum.
+            # in any order), more by the same einsum sum. For performance: 6.6 us a call against
+            # 10.6 us (issue 23); benchmark tools/bench/compare.py, workloads six_agents.
             n = self.n
             d = z[:n] - z[n : 2 * n]
             if n <= 2:
@@ -214,7 +216,10 @@ class ConsensusAgent:
         NOTE: f runs once on the (n, copies) matrix of own state, replica and estimates, and
         ``A x`` for every copy is one batched product (one gemv per copy inside numpy, so each
         copy is bitwise the per-copy ``model.nominal``): the per-copy calls were most of the
-        run time of a nonlinear run, and bitwise equality keeps event times identical.
+        run time of a nonlinear run, and bitwise equality keeps event times identical. The
+        benchmark is tools/bench/compare.py, workloads six_agents (issue 14; the sine term now
+        runs `compiled`, expression terms and ``solver.compiled=false`` this path): one call
+        takes 11 us against 26 us per copy on six agents (issue 23).
         """
         model, n, k = self.model, self.n, self._copies
         x = z[: k * n].reshape(k, n)
@@ -308,7 +313,7 @@ class ConsensusAgent:
         return self.state(z)
 
 
-class ConsensusNetwork:
+class ConsensusNetwork(PassiveDefaults):
     """Continuous communication, protocol (2.3): the whole network as one ODE, no messages.
 
     x' = (I ⊗ A) x + g(x, t) + (L ⊗ B c K) x, stacked over agents.
@@ -350,10 +355,6 @@ class ConsensusNetwork:
         drift = (self.model.A @ x[:, :, None])[:, :, 0] + self.model.f(x.T, t).T
         return drift.reshape(-1) + self._coupling @ z
 
-    def next_tick(self, after: float) -> float:
-        """No ticks."""
-        return math.inf
-
     def on_trigger(self, t, z, name):  # pragma: no cover - no triggers
         raise AssertionError("continuous communication has no triggers")
 
@@ -364,7 +365,3 @@ class ConsensusNetwork:
         x = z.reshape(self.N, self.n, -1)
         u = self._inputs(z)
         return {i: {"x": x[i].T, "u": u[i].T} for i in range(self.N)}
-
-    def position(self, z):
-        """Not a vehicle."""
-        return None

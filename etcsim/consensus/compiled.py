@@ -32,6 +32,11 @@ def pack_sine_network(A, B, C, copies: int, k_out: int, k_in: int, gain: float, 
     return np.ascontiguousarray(np.concatenate(parts))
 
 
+# NOTE: `ConsensusAgent.derivative` written out in numba for the compiled stepper, for
+# performance: tools/bench/consensus.py times the six-agent run against its
+# ``solver.compiled=false`` twin (scipy's RK45 on the numpy path); measured for issue 23, the
+# 10 s run took 0.6-1.1 s of CPU against 2.7-3.8 s, and one call 0.6 us against 11 us.
+# tests/consensus/test_fast_paths.py holds it to Algorithm 2.1 to 1e-12.
 @njit(RHS_SIGNATURE, cache=True)
 def sine_network(t, z, p, dz):
     """dz/dt of the agent's state, replica and estimates; `p` from `pack_sine_network`."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -18,6 +19,8 @@ from etcsim.consensus.graph import algebraic_connectivity
 from etcsim.consensus.model import AgentModel, ExpressionTerm, Nonlinearity, SineTerm, ZeroTerm
 from etcsim.engine.topology import Topology
 from etcsim.expressions import compile_expression, probe_expression
+from etcsim.mechanisms import RunTables
+from etcsim.network import MessageSpec
 from etcsim.triggers import ExpDecayThreshold, Threshold
 
 __all__ = [
@@ -239,10 +242,9 @@ def build_behaviours(initial, model, gain, law, topology, topologies, **options)
     return out
 
 
-def common_metrics(
-    scenario, topology, signals, estimates, reports, model: AgentModel, etc: bool
-) -> dict:
+def common_metrics(scenario, run: RunTables, model: AgentModel, etc: bool) -> dict:
     """Metrics every consensus-type model reports (spec 02 §6, §4.7)."""
+    topology, signals, estimates, reports = run.topology, run.signals, run.estimates, run.reports
     t, x = signal_matrix(signals, "x", topology.n)
     xi = xi_norm(x, topology)
     tail = t >= 0.8 * scenario.horizon
@@ -266,7 +268,7 @@ def common_metrics(
 
 
 class _Consensus:
-    """The ``consensus`` mechanism (see `etcsim.models`)."""
+    """The ``consensus`` mechanism (see `etcsim.mechanisms`)."""
 
     Params = ConsensusParams
     error_metric = "xi_norm_max_tail"  # the default error axis of sweep charts
@@ -275,6 +277,14 @@ class _Consensus:
         """The periodic law's broadcast grid."""
         p = scenario.params
         return {"consensus.period": p.period} if p.law == "periodic" else {}
+
+    def messages(self, scenario) -> dict[str, MessageSpec]:
+        """``state``: the agent's state, n numbers (spec 07 §2.2); none with continuous law."""
+        p = scenario.params
+        if p.law == "continuous":
+            return {}
+        period = p.period if p.law == "periodic" else None
+        return {"state": MessageSpec(len(p.A), period=period)}
 
     def check(self, scenario) -> list[tuple[str, str]]:
         """Graph strongly connected with N agents; ETC floor c_l > 0; a feasible design."""
@@ -360,11 +370,11 @@ class _Consensus:
         """What ``etcsim info`` prints: the design report."""
         return self.design_report(scenario)
 
-    def metrics(self, scenario, topology, events, signals, records, reports, estimates) -> dict:
+    def metrics(self, scenario, run: RunTables) -> dict:
         """xi norms, bounds r1/r2, error confinement, receiver mismatch, §6.5 bound ratio."""
         p = scenario.params
         etc = p.law in ("etc_a", "etc_b")
-        out = common_metrics(scenario, topology, signals, estimates, reports, self.model(p), etc)
+        out = common_metrics(scenario, run, self.model(p), etc)
         report = self.design_report(scenario)
         out.update({k: report[k] for k in ("r1", "r2", "c", "a_L", "lmi_max_eig")})
         return out
@@ -379,9 +389,10 @@ class _Consensus:
             if law != p.law
         }
 
-    def figures(self, scenario, topology, events, signals, records, folder, companions):
+    def figures(self, scenario, run: RunTables, folder: Path, companions=None) -> list[Path]:
         """Figs. 2.6 (states), 2.7 (raster, ||e_i|| against h_i) and 2.8 (||xi|| with r1, r2),
-        the latter beside the `companions` runs {law: RunResult} of `companions`."""
+        the latter beside the `companions` runs {law: RunTables} of `companions`."""
+        topology, events, signals, records = run.topology, run.events, run.signals, run.records
         t, x = signal_matrix(signals, "x", topology.n)
         report = self.design_report(scenario)
         paths = [

@@ -14,6 +14,7 @@ simulated or counted).
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -23,6 +24,8 @@ from etcsim.analysis.metrics import disagreement, signal_matrix, xi_norm
 from etcsim.config import config, param
 from etcsim.consensus.mechanism import build_behaviours, check_graphs, common_metrics
 from etcsim.consensus.model import AgentModel, ZeroTerm
+from etcsim.mechanisms import RunTables
+from etcsim.network import MessageSpec
 from etcsim.triggers import ConstantThreshold, Threshold
 
 __all__ = ["RENDEZVOUS", "RendezvousParams"]
@@ -66,7 +69,7 @@ class RendezvousParams:
 
 
 class _Rendezvous:
-    """The ``rendezvous`` mechanism (see `etcsim.models`)."""
+    """The ``rendezvous`` mechanism (see `etcsim.mechanisms`)."""
 
     Params = RendezvousParams
     error_metric = "disagreement_final"  # the default error axis of sweep charts
@@ -75,6 +78,14 @@ class _Rendezvous:
         """The periodic broadcast grid."""
         p = scenario.params
         return {"rendezvous.period": p.period} if p.communication == "periodic" else {}
+
+    def messages(self, scenario) -> dict[str, MessageSpec]:
+        """``state``: the position, d numbers (spec 07 §2.2); none with continuous law."""
+        p = scenario.params
+        if p.communication == "continuous":
+            return {}
+        period = p.period if p.communication == "periodic" else None
+        return {"state": MessageSpec(len(p.initial_positions[0]), period=period)}
 
     def check(self, scenario) -> list[tuple[str, str]]:
         """The graph is strongly connected and matches the number of agents."""
@@ -103,30 +114,22 @@ class _Rendezvous:
             record_estimates=scenario.output.estimates,
         )
 
-    def metrics(self, scenario, topology, events, signals, records, reports, estimates) -> dict:
+    def metrics(self, scenario, run: RunTables) -> dict:
         """disagreement_final (V of spec 02 §7), xi norms, confinement, §6.5 bound ratio."""
         p = scenario.params
-        t, x = signal_matrix(signals, "x", topology.n)
+        topology = run.topology
+        t, x = signal_matrix(run.signals, "x", topology.n)
         xi = xi_norm(x, topology)
         out = {
             "disagreement_final": float(disagreement(x, topology)[-1]),
             "xi_norm_max_second_half": float(xi[t >= 0.5 * scenario.horizon].max()),
         }
-        out.update(
-            common_metrics(
-                scenario,
-                topology,
-                signals,
-                estimates,
-                reports,
-                p.model(),
-                p.communication == "etc",
-            )
-        )
+        out.update(common_metrics(scenario, run, p.model(), p.communication == "etc"))
         return out
 
-    def figures(self, scenario, topology, events, signals, records, folder):
+    def figures(self, scenario, run: RunTables, folder: Path, companions=None) -> list[Path]:
         """Trajectories, broadcast raster (Fig. 1.8b) and V(t) (Fig. 1.8a)."""
+        topology, events, signals = run.topology, run.events, run.signals
         t, x = signal_matrix(signals, "x", topology.n)
         return [
             plot_trajectories(x, folder / "trajectories.png", "Rendezvous trajectories"),

@@ -32,6 +32,7 @@ from etcsim.engine.behaviour import (
     CompiledDerivative,
     LtiDynamics,
     Outgoing,
+    PassiveDefaults,
     Reset,
     TickGrid,
     Trigger,
@@ -39,7 +40,7 @@ from etcsim.engine.behaviour import (
 
 __all__ = [
     "CoordinationAgent",
-    "CoordinationNetwork",
+    "CpfCoordinationNetwork",
     "CpfNetwork",
     "CpfVehicle",
     "EtcSettings",
@@ -234,7 +235,7 @@ class CpfVehicle(_HeldInputs, _Etc):
         return self.core.report()
 
 
-class CpfNetwork(_HeldInputs):
+class CpfNetwork(_HeldInputs, PassiveDefaults):
     """Continuous (oracle) communication for the full loop: every core reads the true gammas."""
 
     triggers = ()
@@ -286,16 +287,12 @@ class CpfNetwork(_HeldInputs):
         k = len(CORE)
         return {c.index: c.columns(t, z[c.index * k : (c.index + 1) * k]) for c in self.cores}
 
-    def position(self, z):
-        """Not a vehicle."""
-        return None
-
     def report(self) -> dict:
         """Every core's tick log."""
         return {"ticks": [row for c in self.cores for row in c.ticks]}
 
 
-class CoordinationAgent(_Etc):
+class CoordinationAgent(_Etc, PassiveDefaults):
     """Ideal path following (3.19) with ETC: gamma' = v_d + v_c, v_c from (3.26) continuously."""
 
     def __init__(
@@ -312,10 +309,6 @@ class CoordinationAgent(_Etc):
         return correction_speed(
             z[0], self.estimates(z), self.weights, self.speed, self.k_c, self.mu
         )
-
-    def lti(self):
-        """The tanh makes segments nonlinear."""
-        return None
 
     def compiled(self) -> CompiledDerivative | None:
         """`derivative` compiled for a constant v_d (`etcsim.cpf.compiled`), else None."""
@@ -350,12 +343,8 @@ class CoordinationAgent(_Etc):
         columns.update(self._etc_columns(t, z))
         return {self.agent: columns}
 
-    def position(self, z):
-        """Not a vehicle."""
-        return None
 
-
-class CoordinationNetwork:
+class CpfCoordinationNetwork(PassiveDefaults):
     """Continuous communication (Theorem 3.1): gamma' = v_d(gamma) - K tanh(mu L z(gamma))."""
 
     triggers = ()
@@ -369,17 +358,9 @@ class CoordinationNetwork:
         """(3.23) with true neighbour parameters."""
         return -self.k_c * np.tanh(self.mu * (self.laplacian @ self.speed.z(z)))
 
-    def lti(self):
-        """Nonlinear."""
-        return None
-
     def derivative(self, t, z):
         """The stacked closed loop."""
         return self.speed(z) + self.v_c(z)
-
-    def next_tick(self, after):
-        """No ticks."""
-        return math.inf
 
     def on_trigger(self, t, z, name):  # pragma: no cover - no triggers
         raise AssertionError("continuous communication has no triggers")
@@ -390,7 +371,3 @@ class CoordinationNetwork:
         """gamma and v_c per agent."""
         vc = self.v_c(z)
         return {i: {"gamma": z[i], "v_c": vc[i]} for i in range(len(self.z0))}
-
-    def position(self, z):
-        """Not a vehicle."""
-        return None

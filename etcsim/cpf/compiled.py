@@ -23,6 +23,11 @@ def pack_coordination(speed: float, k_c: float, mu: float, weights) -> np.ndarra
     return np.ascontiguousarray(np.concatenate([[speed, k_c, mu], np.asarray(weights, float)]))
 
 
+# NOTE: `CoordinationAgent.derivative` written out in numba for the compiled stepper, for
+# performance: tools/bench/compare.py's ``coordination`` workload times this run
+# (cpf_delay_coordination, 300 s); measured for issue 23, it took 1.2-1.7 s of CPU against
+# 2.6-3.0 s with ``solver.compiled=false``. tests/cpf/test_fast_paths.py holds it to (3.19) with
+# (3.26) to 1e-12.
 @njit(RHS_SIGNATURE, cache=True)
 def coordination(t, z, p, dz):
     """dz/dt of z = (gamma, replica, estimates...); `p` from `pack_coordination`."""

@@ -8,6 +8,8 @@ exact setting.
 from __future__ import annotations
 
 import logging
+import math
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -18,7 +20,7 @@ from etcsim.config import config, param
 from etcsim.cpf import figures
 from etcsim.cpf.agent import (
     CoordinationAgent,
-    CoordinationNetwork,
+    CpfCoordinationNetwork,
     CpfNetwork,
     CpfVehicle,
     EtcSettings,
@@ -29,11 +31,16 @@ from etcsim.cpf.coordination import (
     min_inter_event_time,
     tau_min,
 )
-from etcsim.cpf.mpc import MpcSpec, PathFollowerMpc
+from etcsim.cpf.mpc import PathFollowerMpc, PathFollowerMpcSpec
 from etcsim.cpf.paths import PathsSpec, build_paths, path_count, probe_paths
 from etcsim.cpf.vehicle import VehicleCore
+from etcsim.engine.network import delay_bounds
 from etcsim.engine.topology import Topology
 from etcsim.expressions import probe_expression
+from etcsim.mechanisms import RunTables
+from etcsim.network import MessageSpec
+from etcsim.network.info import network_info
+from etcsim.network.sizes import message_bits
 from etcsim.triggers import ExpDecayThreshold, Threshold
 
 __all__ = ["COORDINATION", "CPF", "CpfParams"]
@@ -62,7 +69,7 @@ class VehicleSpec:
 
 
 @config
-class CoordinationSpec:
+class CpfCoordinationSpec:
     """Correction speed (3.26): v_c = -k_c tanh(mu sum_j (z_i - zhat_ij))."""
 
     k_c: float = param(0.008, doc="coordination gain k_c, satisfying (3.24)", gt=0.0)
@@ -108,7 +115,7 @@ class CpfParams:
     v_d_lipschitz: float = param(0.0, doc="Lipschitz constant of v_d_expression", ge=0.0)
     vehicles: VehicleSpec = param(doc="vehicles")
     paths: PathsSpec = param(doc="one path per vehicle")
-    coordination: CoordinationSpec = param(default_factory=CoordinationSpec, doc="(3.26)")
+    coordination: CpfCoordinationSpec = param(default_factory=CpfCoordinationSpec, doc="(3.26)")
     comm: CommSpec = param(default_factory=CommSpec, doc="communication mode")
     threshold: Threshold = param(
         default_factory=lambda: ExpDecayThreshold(c0=0.005, c1=0.1, c2=0.2),
@@ -118,7 +125,7 @@ class CpfParams:
         "exact", doc="estimates start at the true initial parameters, or at 0 (author's code)"
     )
     delay_compensation: bool = param(True, doc="delay-compensated reset (3.36)")
-    mpc: MpcSpec = param(default_factory=MpcSpec, doc="MPC path follower")
+    mpc: PathFollowerMpcSpec = param(default_factory=PathFollowerMpcSpec, doc="MPC path follower")
     lyapunov: LyapunovSpec = param(doc="auxiliary Lyapunov law")
     checks: ChecksSpec = param(default_factory=ChecksSpec, doc="solvability checks")
 
@@ -245,6 +252,14 @@ class _Cpf:
             periods["cpf.comm.period"] = p.comm.period
         return periods
 
+    def messages(self, scenario) -> dict[str, MessageSpec]:
+        """``gamma``: one number, the stamp in the header (spec 07 §2.2); none with the
+        continuous oracle."""
+        comm = scenario.params.comm
+        if comm.mode == "continuous":
+            return {}
+        return {"gamma": MessageSpec(1, period=comm.period if comm.mode == "periodic" else None)}
+
     def sampling_period(self, scenario) -> float:
         """Sampled monitoring checks the trigger once per MPC tick (Algorithm 3.1)."""
         return scenario.params.tick
@@ -252,10 +267,51 @@ class _Cpf:
     def info(self, scenario) -> dict[str, dict]:
         """The solvability checks of spec 03 §2: each condition's margin and whether it holds."""
         tolerance = scenario.params.checks.tolerance
-        return {
+        report: dict[str, dict] = {
             name: {"margin": margin, "holds": _holds(margin, tolerance)}
             for name, margin in _margins(scenario).items()
         }
+        if scenario.channel.network:
+            report["network"] = self._network(scenario)
+        return report
+
+    def _network(self, scenario) -> dict:
+        """The ``network`` block of spec 07 §11.2 with ``theorem_3_3``: its conditions beyond
+        Theorem 3.1's are a finite age bound (TDMA, ``newest_per_kind``, the guard rule), no
+        loss model and every pair of vehicles within ``range_max`` at t = 0."""
+        channel = scenario.channel
+        declared = self.messages(scenario)
+        topology = Topology.from_spec(scenario.graph)
+        senders = [i for i in range(topology.n) if len(topology.out_neighbours(i))]
+        bits = {
+            kind: message_bits(kind, declared, channel.encoding, channel.sizes, None)
+            for kind in declared
+        }
+        tau_min, tau_max, _ = delay_bounds(channel)
+        policy = channel.queue.policy
+        block = network_info(
+            channel.mac, channel.phy, policy, bits, declared, senders, tau_min, tau_max
+        )
+        reasons = []
+        bound = block["delay_bound"]
+        if bound is None or not math.isfinite(bound):
+            reasons.append(
+                "delays unbounded: the ISS bound has no finite input"
+                if bound is not None
+                else "no finite age bound (TDMA with newest_per_kind and the guard rule)"
+            )
+        if channel.loss.model != "none" or any(ln.loss is not None for ln in channel.links):
+            reasons.append("a loss model: Theorem 3.3 assumes no losses")
+        if block.get("guard_ok") is False:
+            reasons.append("guard < tau_max: transmissions may collide")
+        range_max = channel.phy.range_max
+        if self.full and range_max is not None:
+            xy = np.array([(v.x, v.y) for v in scenario.params.vehicles.initial])
+            spread = float(np.max(np.linalg.norm(xy[:, None] - xy[None], axis=-1)))
+            if spread > range_max:
+                reasons.append(f"vehicles {spread:.4g} m apart at t = 0 > range_max {range_max:g}")
+        block["theorem_3_3"] = {"holds": not reasons, "reasons": reasons}
+        return block
 
     def behaviours(self, scenario, topology, topologies, seeds):
         """Vehicles (or coordination agents), each with its own solver built here, in the worker."""
@@ -278,7 +334,9 @@ class _Cpf:
         ]
         if not self.full:
             if p.comm.mode == "continuous":
-                return [CoordinationNetwork(gamma0, topology.adjacency, speed, c.k_c, c.tanh_gain)]
+                return [
+                    CpfCoordinationNetwork(gamma0, topology.adjacency, speed, c.k_c, c.tanh_gain)
+                ]
             return [
                 CoordinationAgent(i, gamma0, nb, w, k_c=c.k_c, mu=c.tanh_gain, etc=etc)
                 for i, (nb, w) in enumerate(links)
@@ -301,8 +359,15 @@ class _Cpf:
             for i, core in enumerate(cores)
         ]
 
-    def metrics(self, scenario, topology, events, signals, records, reports, estimates) -> dict:
+    def metrics(self, scenario, run: RunTables) -> dict:
         """Coordination, estimation, input and MPC metrics (spec 03 §8.2 outputs)."""
+        topology, events, signals, reports, estimates = (
+            run.topology,
+            run.events,
+            run.signals,
+            run.reports,
+            run.estimates,
+        )
         p = scenario.params
         speed = desired_speed(scenario)
         t, gamma = scalar_matrix(signals, "gamma", topology.n)
@@ -332,8 +397,9 @@ class _Cpf:
             out.update(_mpc_metrics(signals, topology, reports))
         return out
 
-    def figures(self, scenario, topology, events, signals, records, folder):
+    def figures(self, scenario, run: RunTables, folder: Path, companions=None) -> list[Path]:
         """Trajectories, inputs, V, gammas, broadcasts and estimation errors (spec 03 §7.5)."""
+        topology, events, signals, records = run.topology, run.events, run.signals, run.records
         p = scenario.params
         paths = build_paths(p.paths) if self.full else None
         out = figures.draw(scenario, topology, signals, records, folder, paths)

@@ -1,17 +1,18 @@
 """The MPC path follower (spec 03 §4): the sampled-data OCP (3.42) in CasADi, solved by IPOPT.
 
 Transcription (spec 03 §4.5): multiple shooting over N_p = T_p / delta intervals with
-piecewise-constant controls (v_gamma, r), fixed-step RK4 with `substeps` per interval for the
-dynamics (3.40) and the stage cost l = x'Qx + u_a'R u_a (integrated as an extra state), simple
-bounds (3.41) on the controls, and the contractive constraint (3.42h) built from the auxiliary
-Lyapunov law (3.45). The solver is built once per vehicle in `build` and reused, warm started
-from the previous optimum; it is never pickled (design §7).
+piecewise-constant controls (v_gamma, r), fixed-step RK4 (`etcsim.ocp.rk4`) with `substeps` per
+interval for the dynamics (3.40) and the stage cost l = x'Qx + u_a'R u_a (integrated as an extra
+state), simple bounds (3.41) on the controls, and the contractive constraint (3.42h) built from
+the auxiliary Lyapunov law (3.45). The solver is built once per vehicle in `build` and reused,
+warm started from the previous optimum; it is never pickled (design §7).
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import partial
 from typing import Literal
 
 import casadi as ca
@@ -21,12 +22,13 @@ from etcsim.config import config, param
 from etcsim.cpf.model import error_dynamics, lyapunov, lyapunov_rate, lyapunov_rate_under_law
 from etcsim.cpf.paths import Path
 from etcsim.interrupts import call_interruptibly
+from etcsim.ocp import ipopt_succeeded, rk4
 
-__all__ = ["MpcSolution", "MpcSpec", "PathFollowerMpc"]
+__all__ = ["PathFollowerSolution", "PathFollowerMpcSpec", "PathFollowerMpc"]
 
 
 @config
-class MpcSpec:
+class PathFollowerMpcSpec:
     """Section ``cpf.mpc``: the OCP (3.42) and its transcription."""
 
     horizon: float = param(2.0, doc="prediction horizon T_p, in s", gt=0.0)
@@ -44,7 +46,7 @@ class MpcSpec:
 
 
 @dataclass(frozen=True)
-class MpcSolution:
+class PathFollowerSolution:
     """First control of the optimum, or of the fallback law when IPOPT failed."""
 
     v_gamma: float
@@ -63,7 +65,7 @@ class PathFollowerMpc:
         The vehicle's path.
     tick : float
         Sampling interval delta, in s.
-    spec : MpcSpec
+    spec : PathFollowerMpcSpec
         Weights, horizon, options.
     r_max : float
         Turn-rate bound, rad/s.
@@ -78,7 +80,16 @@ class PathFollowerMpc:
     """
 
     def __init__(
-        self, path: Path, tick, spec: MpcSpec, r_max, gains, speed, k_c, tanh_gain, weights
+        self,
+        path: Path,
+        tick,
+        spec: PathFollowerMpcSpec,
+        r_max,
+        gains,
+        speed,
+        k_c,
+        tanh_gain,
+        weights,
     ) -> None:
         self.path, self.tick, self.spec = path, tick, spec
         self.r_max, self.gains, self.speed = r_max, gains, speed
@@ -97,7 +108,8 @@ class PathFollowerMpc:
         )
         return -self.k_c * ca.tanh(self.mu * s)
 
-    def _rates(self, state, control, tau, vc0, estimates):
+    def _rates(self, tau, state, control, vc0, estimates):
+        """(3.40) and the stage cost l at tau into the horizon: the OCP's f(tau, y)."""
         ex, ey, epsi, gamma = state[0], state[1], state[2], state[3]
         v_gamma, r = control[0], control[1]
         _, _, g, kappa, _ = self.path.geometry(gamma)
@@ -111,7 +123,7 @@ class PathFollowerMpc:
 
     def build(self) -> PathFollowerMpc:
         """Transcribe the OCP and create the IPOPT solver (once)."""
-        n, h = self.n_steps, self.tick / self.spec.substeps
+        n = self.n_steps
         X = ca.SX.sym("X", 4, n + 1)
         U = ca.SX.sym("U", 2, n)
         x0 = ca.SX.sym("x0", 4)
@@ -121,14 +133,8 @@ class PathFollowerMpc:
         k1, k2, k3 = self.gains
         cost, g_cons, lbg, ubg = 0, [X[:, 0] - x0], [0.0] * 4, [0.0] * 4
         for k in range(n):
-            y = ca.vertcat(X[:, k], 0)
-            for s in range(self.spec.substeps):
-                tau = k * self.tick + s * h
-                f1 = self._rates(y, U[:, k], tau, vc0, estimates)
-                f2 = self._rates(y + h / 2 * f1, U[:, k], tau + h / 2, vc0, estimates)
-                f3 = self._rates(y + h / 2 * f2, U[:, k], tau + h / 2, vc0, estimates)
-                f4 = self._rates(y + h * f3, U[:, k], tau + h, vc0, estimates)
-                y = y + h / 6 * (f1 + 2 * f2 + 2 * f3 + f4)
+            rates = partial(self._rates, control=U[:, k], vc0=vc0, estimates=estimates)
+            y = rk4(rates, k * self.tick, ca.vertcat(X[:, k], 0), self.tick, self.spec.substeps)
             cost += y[4]
             g_cons.append(X[:, k + 1] - y[:4])
             lbg += [0.0] * 4
@@ -175,7 +181,7 @@ class PathFollowerMpc:
             return (v1 - lyapunov(ex, ey, epsi, k3)) / self.tick - target
         return None
 
-    def solve(self, state, vc0: float, z_estimates, fallback) -> MpcSolution:
+    def solve(self, state, vc0: float, z_estimates, fallback) -> PathFollowerSolution:
         """First optimal control from state (e_x, e_y, e_psi, gamma); `fallback` = u_n(x).
 
         `z_estimates` are the time-like variables z(gammahat_ij) of the neighbour estimates.
@@ -196,7 +202,7 @@ class PathFollowerMpc:
             self._solver, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg, **args
         )
         ms = 1e3 * (time.perf_counter() - start)
-        ok = bool(self._solver.stats()["success"])
+        ok = ipopt_succeeded(self._solver.stats())
         w = np.asarray(sol["x"]).ravel()
         if not ok:
             self._warm = None
@@ -208,4 +214,4 @@ class PathFollowerMpc:
         r = float(np.clip(r, -self.r_max, self.r_max))
         x1 = w[2 * n + 4 : 2 * n + 8]
         residual = float(self._residual([v_gamma, r], x1, p))
-        return MpcSolution(v_gamma, r, ok, ms, residual)
+        return PathFollowerSolution(v_gamma, r, ok, ms, residual)

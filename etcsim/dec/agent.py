@@ -24,7 +24,7 @@ event-triggered ones (6.74). A reception makes v_c jump; e_gamma absorbs the jum
 gamma' stays continuous (§3.4(3)). Event-triggered senders broadcast when
 |gamma - gamma-hat| reaches h(t) (6.75), gamma-hat = gamma(t_n) + bar-omega (t - t_n) (6.73).
 
-`CoordinationTracker` and `CoordinationNetwork` are the ideal-tracking model (e = 0, so the Type
+`CoordinationTracker` and `DecCoordinationNetwork` are the ideal-tracking model (e = 0, so the Type
 I path speed gamma' = bar-omega + v_c): per-tracker agents with their copies in z (every
 segment linear), and the oracle network of continuous communication, gamma' = bar-omega 1 -
 k_c L gamma (spec 06 §8 S3).
@@ -41,13 +41,20 @@ import numpy as np
 from etcsim.dec.dekf import DekfNode, DekfSettings
 from etcsim.dec.kinematics import reorthonormalise
 from etcsim.dec.st_curves import StCurve
-from etcsim.engine.behaviour import LtiDynamics, Outgoing, Reset, TickGrid, Trigger
+from etcsim.engine.behaviour import (
+    LtiDynamics,
+    Outgoing,
+    PassiveDefaults,
+    Reset,
+    TickGrid,
+    Trigger,
+)
 from etcsim.errors import FilterDivergence
 from etcsim.estimation.gaussian import Estimate, Information
 from etcsim.estimation.trajectories import Trajectory
 
 __all__ = [
-    "CoordinationNetwork",
+    "DecCoordinationNetwork",
     "CoordinationTracker",
     "Coordination",
     "DecTracker",
@@ -252,7 +259,7 @@ class _Copies:
         return {"gamma_tilde": tilde, "gamma_err": np.abs(tilde), "h": h}
 
 
-class DecTracker(_Copies):
+class DecTracker(_Copies, PassiveDefaults):
     """One tracker of spec 06: S-T curve tracking, coordination and its DEKF node.
 
     Parameters
@@ -343,6 +350,10 @@ class DecTracker(_Copies):
         componentwise; Type II: e_gamma' = -k_gamma e_gamma + e_p-hat^T R^T r'(gamma) (6.61),
         gamma' = omega_d + e_gamma; Type I: gamma' = omega_d, e_gamma' = 0.
         """
+        # NOTE: inlined in plain floats, not written with the numpy functions of `control`,
+        # `kinematics` and `coordination`, for performance reasons: the solver calls it at every
+        # stage of every step, and tools/bench/dec.py holds S2D-3, S3D-3, E2D-3 and E3D-3 to
+        # their wall-time goals. tests/dec/test_pinned.py pins it to those functions to 1e-12.
         law, dot = self.law, self._dot
         zl = z.tolist()
         rows, cols = self._frame(zl)
@@ -364,10 +375,6 @@ class DecTracker(_Copies):
         else:
             gamma_dot, e_gamma_dot = omega_d, 0.0
         return rows, u, v_c, gamma_dot, e_gamma_dot, q_hat, v_hat
-
-    def lti(self) -> None:
-        """The tracking loop is nonlinear."""
-        return None
 
     def derivative(self, t, z):
         """p' = R [v1, 0, 0]^T, R' = R S(omega) (or psi' = omega_3), gamma', e_gamma', q-hat'."""
@@ -558,7 +565,7 @@ def _sub3(p: float, r: float, q: float) -> float:
     return p - r - q
 
 
-class CoordinationTracker(_Copies):
+class CoordinationTracker(_Copies, PassiveDefaults):
     """Ideal tracking with coordination through the channel: z = [gamma, g_j (j in N_in)].
 
     gamma' = bar-omega + v_c (Type I with e = 0), each copy g_j' = rate_j: every segment is
@@ -629,12 +636,8 @@ class CoordinationTracker(_Copies):
             columns.update(self._tilde_columns(t, z))
         return {self.agent: columns}
 
-    def position(self, z):
-        """Not a vehicle."""
-        return None
 
-
-class CoordinationNetwork:
+class DecCoordinationNetwork(PassiveDefaults):
     """Continuous (oracle) coordination, spec 06 §8 S3: gamma' = bar-omega 1 - k_c L gamma."""
 
     triggers = ()
@@ -651,10 +654,6 @@ class CoordinationNetwork:
         """The stacked closed loop."""
         return self._lti.matrix @ z + self._lti.offset
 
-    def next_tick(self, after):
-        """No ticks."""
-        return math.inf
-
     def on_trigger(self, t, z, name):  # pragma: no cover - no triggers
         raise AssertionError("continuous coordination has no triggers")
 
@@ -667,7 +666,3 @@ class CoordinationNetwork:
             i: {"gamma": z[i], "gamma_dot": rate[i], "v_c": rate[i] - self._lti.offset[i]}
             for i in range(len(self.z0))
         }
-
-    def position(self, z):
-        """Not a vehicle."""
-        return None

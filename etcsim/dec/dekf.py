@@ -132,7 +132,9 @@ class DekfSettings:
     v : float
         V, the assumed inverse range variance, 1/m^2.
     pi_self : float
-        pi^[i,i]; the in-neighbours share 1 - pi_self equally.
+        pi^[i,i] in (0, 1]; the in-neighbours share 1 - pi_self equally. With 1 the fusion keeps
+        the local corrected density alone: the neighbours' pairs (still received, counted and,
+        with the KLD trigger, kept as replicas) get no weight.
     fusion_delay : float
         tau_f in [0, T_s).
     range_std : float
@@ -254,6 +256,10 @@ class DekfNode:
             pairs = {j: r for j, r in self.replicas.items() if j != self.me}
         others = [pairs[j] for j in self.neighbours if j in pairs]
         self.counts["missing"] += len(self.neighbours) - len(others)
+        if s.pi_self >= 1.0:
+            # pi^[i,i] = 1 leaves the neighbours no weight: the local density alone (documented
+            # at `DekfSettings.pi_self`); (6.42) needs positive weights.
+            others = []
         share = (1.0 - s.pi_self) / max(len(self.neighbours), 1)
         weights = np.array([s.pi_self] + [share] * len(others))
         fused = fuse([own, *others], weights / weights.sum())

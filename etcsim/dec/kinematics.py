@@ -2,9 +2,12 @@
 
 The body velocity is [v1, 0, 0] (no sway or heave): p' = R [v1, 0, 0]^T and R' = R S(omega) in
 3-D, with u = [v1, omega_1, omega_2, omega_3]; in 2-D p' = v1 [cos psi, sin psi], psi' = omega_3,
-u = [v1, omega_3]. The 3-D attitude is a rotation matrix, advanced by Rodrigues' formula and
-re-orthonormalised at every step (spec 06 §1.1 ASSUMPTION), which avoids the Euler-angle
-singularity at theta = +-pi/2.
+u = [v1, omega_3]. The 3-D attitude is a rotation matrix, which avoids the Euler-angle
+singularity at theta = +-pi/2: the simulator integrates its nine entries with the rest of the
+state, R' = R S(omega) inlined in `etcsim.dec.agent.DecTracker.derivative`, and
+re-orthonormalises it (`reorthonormalise`) at every hook (spec 06 §1.1 ASSUMPTION).
+`rotation_2d`, `position_rate` and `attitude_step` (Rodrigues' formula for a body rate held over
+a step) are the formulas that tests/dec/test_pinned.py holds that inlined path to.
 """
 
 from __future__ import annotations

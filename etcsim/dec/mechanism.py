@@ -9,14 +9,15 @@ Metrics of ``dec`` (names fixed; each per-tracker metric is the worst tracker's 
 largest, or for ``range_tail_min`` the smallest, with every tracker's own value in the summary's
 agent entries; windows from ``dec.report``): ``xtilde_tail_mean`` (mean ||x-tilde|| over the last
 ``tail`` s), ``xtilde_max_after`` (max for t >= ``after``), ``xtilde_settle_time`` (from when
-||x-tilde|| < ``settle_xtilde`` for good), ``e_tail_mean`` (mean pursuit error ||e||, tail),
+||x-tilde|| < ``settle_xtilde`` for good; null when it never settles, still at or above it at
+the horizon), ``e_tail_mean`` (mean pursuit error ||e||, tail),
 ``range_tail_min`` / ``range_tail_max`` (||p - q|| for t >= ``after``), ``gamma_dot_dev_mean``
 (mean |gamma' - bar-omega| for t >= ``rate_after``), ``pos_cov_sqrt_lmax_final`` (sqrt of the
 largest eigenvalue of the position block of P_k|k at the last fused epoch). Network metrics:
 ``coord_err_tail`` and ``coord_err_after`` (max of max_ij |gamma_i - gamma_j| over the tail, and
-for t >= ``rate_after``), ``coord_settle_time`` (from when that is < ``settle_coord`` for good),
-``tail_angle_dev_deg`` (max over the tail of the deviation of the horizontal bearing gaps
-between neighbouring trackers, seen from the target, from 360/N degrees),
+for t >= ``rate_after``), ``coord_settle_time`` (from when that is < ``settle_coord`` for good;
+null if never), ``tail_angle_dev_deg`` (max over the tail of the deviation of the horizontal
+bearing gaps between neighbouring trackers, seen from the target, from 360/N degrees),
 ``pos_cov_sqrt_lmax_spread`` ((max - min) / mean of the final covariance root over trackers),
 ``dekf_broadcasts`` and ``coord_broadcasts`` (totals, the broadcasts at k = 0 and t = 0
 included; per tracker ``broadcasts_dekf`` and ``broadcasts_coord`` in the agent entries),
@@ -31,27 +32,31 @@ with event-triggered coordination: ``coord_savings`` (against t_f / T_c per trac
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
+import pyarrow.compute as pc
 
 from etcsim.analysis.metrics import scalar_matrix, signal_matrix
 from etcsim.config import config, param
+from etcsim.consensus.mechanism import check_graphs
 from etcsim.dec.agent import (
     Coordination,
-    CoordinationNetwork,
     CoordinationTracker,
+    DecCoordinationNetwork,
     DecTracker,
     TrackingLaw,
 )
 from etcsim.dec.control import input_matrix, right_inverse
 from etcsim.dec.dekf import DekfSettings
 from etcsim.dec.st_curves import StCurve
-from etcsim.engine.topology import Topology
 from etcsim.estimation.covariances import Covariance, check_covariance, covariance_matrix
 from etcsim.estimation.gaussian import Estimate
 from etcsim.estimation.motion import substep_noise, transition
 from etcsim.estimation.trajectories import TrajectorySpec
+from etcsim.mechanisms import RunTables
+from etcsim.triggers import ExpDecayThreshold
 
 __all__ = ["DEC", "DEC_COORDINATION", "DecParams"]
 
@@ -60,6 +65,34 @@ _BOUNDS = {
     3: ((0.0, 10.0), (-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0)),
 }
 """Spec 06 §1.1 input bounds (EXTERNAL; omega_3 symmetric in 3-D)."""
+
+MAX_LENGTH = 1e5
+"""Largest magnitude of a length (m) or speed (m/s) of ``dec``: positions, priors, radii,
+look-ahead, bias, range noise and depth offset. A hundred kilometres is far beyond range-only
+tracking (spec 06 works at 30-80 m), and squares of such values stay far from overflow."""
+
+MAX_ANGLE = 1e3
+"""Largest magnitude of an angle (rad): gamma(0), phases, attitude. A larger initial gap between
+path parameters drives v_c = -k_c sum (gamma - gamma_j) to speeds no vehicle follows."""
+
+MAX_PATH_SPEED = 10.0
+"""Largest |bar-omega|, rad/s: at spec 06's 30 m radius already 300 m/s, 150 times the trackers'
+top speed; 1e308 overflowed gamma."""
+
+MAX_RATE = 1e3
+"""Largest gain k_c or k_gamma (1/s) and frequency ratio |c|: time constants below a millisecond
+are no vehicle's, and the ODE would need sub-millisecond steps."""
+
+MAX_INVERSE_VARIANCE = 1e12
+"""Largest V (1/m^2): a range standard deviation of 1 micrometre."""
+
+
+def _magnitude(key: str, values, limit: float, unit: str) -> list[tuple[str, str]]:
+    """[(key, message)] when a value of `values` exceeds `limit` in magnitude, else []."""
+    worst = max((abs(v) for v in values), default=0.0)
+    if worst > limit:
+        return [(key, f"expected magnitudes <= {limit:g} {unit}, found {worst:g}")]
+    return []
 
 
 @config
@@ -76,6 +109,15 @@ class TrackerInit:
     )
     P0: Covariance | None = param(None, doc="prior covariance: its diagonal, or the matrix")
 
+    def check(self) -> list[tuple[str, str]]:
+        """Magnitudes: lengths and speeds up to `MAX_LENGTH`, angles up to `MAX_ANGLE`."""
+        return [
+            *_magnitude("p", self.p or (), MAX_LENGTH, "m"),
+            *_magnitude("attitude", self.attitude or (), MAX_ANGLE, "rad"),
+            *_magnitude("gamma", (self.gamma,), MAX_ANGLE, "rad"),
+            *_magnitude("x_hat", self.x_hat or (), MAX_LENGTH, "m or m/s"),
+        ][:1]
+
 
 @config
 class CurveSpec:
@@ -88,6 +130,16 @@ class CurveSpec:
         None, doc="phase offsets gamma_0 per tracker, rad (omitted: 2 pi (i - 1) / N)"
     )
 
+    def check(self) -> list[tuple[str, str]]:
+        """Magnitudes: |bar-omega| up to `MAX_PATH_SPEED`, radii up to `MAX_LENGTH`, |c| up to
+        `MAX_RATE`, phases up to `MAX_ANGLE`."""
+        return [
+            *_magnitude("omega_bar", (self.omega_bar,), MAX_PATH_SPEED, "rad/s"),
+            *_magnitude("radii", self.radii, MAX_LENGTH, "m"),
+            *_magnitude("c", (self.c,), MAX_RATE, ""),
+            *_magnitude("phases", self.phases or (), MAX_ANGLE, "rad"),
+        ][:1]
+
 
 @config
 class ControllerSpec:
@@ -96,7 +148,7 @@ class ControllerSpec:
     type: Literal["I", "II"] = param("II", doc="Type I (gamma' = omega_d) or Type II")
     epsilon: tuple[float, ...] = param(doc="look-ahead vector epsilon, epsilon_1 != 0, m")
     K_p: Covariance = param(doc="gain K_p: its diagonal, or the matrix")
-    k_gamma: float = param(500.0, doc="gain k_gamma of Type II", gt=0.0)
+    k_gamma: float = param(500.0, doc="gain k_gamma of Type II, 1/s", gt=0.0, le=MAX_RATE)
     saturate: bool = param(True, doc="clip the inputs componentwise to `bounds`")
     bounds: tuple[tuple[float, float], ...] | None = param(
         None,
@@ -109,27 +161,27 @@ class ControllerSpec:
         None, doc="constant position bias b of q-hat = q + b (target: truth), m"
     )
 
+    def check(self) -> list[tuple[str, str]]:
+        """Magnitudes: the look-ahead and the bias up to `MAX_LENGTH`."""
+        return [
+            *_magnitude("epsilon", self.epsilon, MAX_LENGTH, "m"),
+            *_magnitude("bias", self.bias or (), MAX_LENGTH, "m"),
+        ][:1]
+
 
 @config
-class DecThreshold:
-    """g(t) = c0 + c1 exp(-c2 t), t in s; YAML ``{kind: exp_decay, c0, c1, c2}``.
+class _ZeroFloorExpDecay(ExpDecayThreshold):
+    """`ExpDecayThreshold` g(t) = c0 + c1 exp(-c2 t), t in s, whose floor c0 may be zero.
 
-    Unlike the project's other threshold families it may be zero: g = 0 sends every epoch or
-    at every check, which recovers periodic communication (spec 06 §6.1, Remark 6.10).
+    g = 0 sends every epoch or at every check, which recovers periodic communication (spec 06
+    §6.1, Remark 6.10). One family with the others' ``exp_decay``, only the bound on c0 differs.
     """
 
-    kind: Literal["exp_decay"] = param("exp_decay", doc="threshold family: exponential decay")
     c0: float = param(doc="floor c0", ge=0.0)
-    c1: float = param(0.0, doc="initial excess c1 over the floor", ge=0.0)
-    c2: float = param(0.0, doc="decay rate c2, in 1/s", ge=0.0)
-
-    def __call__(self, t: float | np.ndarray) -> np.ndarray:
-        """Evaluate g at time(s) `t`."""
-        return self.c0 + self.c1 * np.exp(-self.c2 * np.asarray(t, dtype=float))
 
 
 @config
-class CoordinationSpec:
+class DecCoordinationSpec:
     """Coordination of the path parameters (spec 06 §4, §6.2)."""
 
     mode: Literal["none", "periodic", "etc", "continuous"] = param(
@@ -137,10 +189,10 @@ class CoordinationSpec:
         doc="none (v_c = 0), periodic coord messages, event-triggered ones, or the oracle "
         "network (continuous, dec_coordination only)",
     )
-    k_c: float = param(0.2, doc="consensus gain k_c", gt=0.0)
+    k_c: float = param(0.2, doc="consensus gain k_c, 1/s", gt=0.0, le=MAX_RATE)
     period: float = param(0.1, doc="period T_c of periodic coord messages, s", gt=0.0)
-    threshold: DecThreshold = param(
-        default_factory=lambda: DecThreshold(c0=0.1, c1=2.0, c2=0.05),
+    threshold: _ZeroFloorExpDecay = param(
+        default_factory=lambda: _ZeroFloorExpDecay(c0=0.1, c1=2.0, c2=0.05),
         doc="h(t) of the trigger (6.75), (6.81)",
     )
     delay_compensation: bool = param(
@@ -153,24 +205,35 @@ class DekfSpec:
     """The distributed EKF (spec 06 §5)."""
 
     period: float = param(2.0, doc="epoch length T_s = range period, s", gt=0.0)
-    V: float = param(doc="assumed inverse range variance V, 1/m^2 (spec 06 A1)", gt=0.0)
+    V: float = param(
+        doc="assumed inverse range variance V, 1/m^2 (spec 06 A1)",
+        gt=0.0,
+        le=MAX_INVERSE_VARIANCE,
+    )
     Q: Covariance = param(doc="process noise per sub-step: its diagonal, or the matrix")
-    substeps: int = param(20, doc="prediction sub-steps M per epoch (spec 06 §5.2)", ge=1)
+    substeps: int = param(
+        20,
+        doc="prediction sub-steps M per epoch (spec 06 §5.2); M x the epochs at most "
+        "solver.max_ticks",
+        ge=1,
+    )
     pi_self: float | None = param(
-        None, doc="fusion weight pi^[i,i] (omitted: 1 / (1 + |N_in|)); neighbours share the rest"
+        None,
+        doc="fusion weight pi^[i,i] in (0, 1] (omitted: 1 / (1 + |N_in|)); neighbours share the "
+        "rest; 1: each tracker keeps its local density alone (no fusion)",
     )
     mode: Literal["periodic", "etc"] = param(
         "periodic", doc="every epoch sent (Algorithm 6.2) or KLD-triggered (Algorithm 6.3)"
     )
-    threshold: DecThreshold = param(
-        default_factory=lambda: DecThreshold(c0=1.5, c1=7.5, c2=0.05),
+    threshold: _ZeroFloorExpDecay = param(
+        default_factory=lambda: _ZeroFloorExpDecay(c0=1.5, c1=7.5, c2=0.05),
         doc="g(t) of the KLD trigger on D = KL(p || p-bar) (6.67)-(6.68), t in s; the thesis's "
         "(6.80) in epochs is {c0: 3, c1: 15, c2: 0.025}",
     )
 
 
 @config
-class ReportSpec:
+class DecReportSpec:
     """The windows and thresholds of the metrics (spec 06 §10.2)."""
 
     tail: float = param(100.0, doc="tail window: the last `tail` seconds", gt=0.0)
@@ -187,17 +250,25 @@ class DecParams:
     """Section ``dec:`` of a scenario (spec 06)."""
 
     target: TrajectorySpec | None = param(None, doc="true target trajectory q(t) (model dec)")
-    range_std: float = param(0.5, doc="range noise standard deviation, m (spec 06 A2)", ge=0.0)
+    range_std: float = param(
+        0.5, doc="range noise standard deviation, m (spec 06 A2)", ge=0.0, le=MAX_LENGTH
+    )
     depth_offset: float = param(0.0, doc="known vertical offset h_z of the ranges, m")
     fusion_delay: float = param(
         0.0, doc="fusion deadline tau_f after each epoch, in [0, T_s), s (0: same instant)"
     )
     curve: CurveSpec = param(doc="S-T curves")
     controller: ControllerSpec | None = param(None, doc="tracking law (model dec)")
-    coordination: CoordinationSpec = param(default_factory=CoordinationSpec, doc="coordination")
+    coordination: DecCoordinationSpec = param(
+        default_factory=DecCoordinationSpec, doc="coordination"
+    )
     dekf: DekfSpec | None = param(None, doc="distributed EKF (model dec)")
     trackers: tuple[TrackerInit, ...] = param(doc="one initial state per tracker")
-    report: ReportSpec = param(default_factory=ReportSpec, doc="metric windows")
+    report: DecReportSpec = param(default_factory=DecReportSpec, doc="metric windows")
+
+    def check(self) -> list[tuple[str, str]]:
+        """Magnitudes: the depth offset up to `MAX_LENGTH`."""
+        return _magnitude("depth_offset", (self.depth_offset,), MAX_LENGTH, "m")
 
 
 def _euler_rotation(phi: float, theta: float, psi: float) -> np.ndarray:
@@ -217,8 +288,9 @@ def phases(p: DecParams) -> tuple[float, ...]:
     return p.curve.phases or tuple(2 * np.pi * i / n for i in range(n))
 
 
-def _check_dec(p: DecParams, n: int) -> list[tuple[str, str]]:
-    """Model ``dec``: every key present, sizes consistent, matrices definite."""
+def _check_dec(p: DecParams, n: int, horizon: float, max_ticks: float) -> list[tuple[str, str]]:
+    """Model ``dec``: every key present, sizes consistent, matrices definite, the epoch within
+    the horizon and the prediction sub-steps bounded by `max_ticks`."""
     for key in ("target", "controller", "dekf"):
         if getattr(p, key) is None:
             return [(f"dec.{key}", "missing; model dec needs it")]
@@ -249,6 +321,18 @@ def _check_dec(p: DecParams, n: int) -> list[tuple[str, str]]:
         )
     if f.pi_self is not None and not 0.0 < f.pi_self <= 1.0:
         errors.append(("dec.dekf.pi_self", f"expected a value in (0, 1], found {f.pi_self}"))
+    if f.period > horizon:
+        errors.append(("dec.dekf.period", f"expected at most the horizon {horizon:g}"))
+    # The prediction sub-steps are a periodic grid of the filter: the same guard as ticks.
+    substeps = f.substeps * (max(horizon, f.period) // f.period + 1)
+    if substeps > max_ticks:
+        errors.append(
+            (
+                "dec.dekf.substeps",
+                f"expected at most solver.max_ticks = {max_ticks:g} prediction sub-steps over "
+                f"the horizon (substeps x epochs), found {substeps:.3g}",
+            )
+        )
     for i, tr in enumerate(p.trackers):
         key = f"dec.trackers.{i}"
         for name, wanted in (("p", d), ("attitude", 1 if d == 2 else 3), ("x_hat", 2 * d)):
@@ -285,24 +369,15 @@ class _Dec:
         self.message_metric = "dekf_broadcasts" if full else "coord_broadcasts"
 
     def check(self, scenario) -> list[tuple[str, str]]:
-        """Sizes, the graph (every tracker with an in-neighbour when several), the windows."""
+        """Sizes, the graph (strongly connected, spec 06 §1.4, with the other models' check
+        and message), the windows."""
         p = scenario.params
         if scenario.topology_events:
             return [("topology_events", "expected none: Chapter 6 assumes a fixed graph")]
-        topo = Topology.from_spec(scenario.graph)
         n = len(p.trackers)
-        if topo.n != n:
-            return [("graph", f"expected {n} agents (dec.trackers), found {topo.n}")]
-        if n > 1:
-            for i in range(n):
-                if not topo.in_neighbours(i).size:
-                    return [
-                        (
-                            "graph",
-                            f"expected an in-neighbour of every tracker, found none "
-                            f"for tracker {i + 1}",
-                        )
-                    ]
+        errors = check_graphs(scenario, n, "dec.trackers")
+        if errors:
+            return errors
         if p.curve.phases is not None and len(p.curve.phases) != n:
             return [("dec.curve.phases", f"expected {n} values, found {len(p.curve.phases)}")]
         if p.curve.omega_bar == 0.0:
@@ -318,7 +393,7 @@ class _Dec:
             if p.coordination.mode == "none":
                 return [("dec.coordination.mode", "expected continuous, periodic or etc")]
             return []
-        return _check_dec(p, n)
+        return _check_dec(p, n, scenario.horizon, scenario.solver.max_ticks)
 
     def has_positions(self, scenario) -> bool:
         """Trackers have positions; ideal tracking has none."""
@@ -327,7 +402,8 @@ class _Dec:
     def tick_periods(self, scenario) -> dict[str, float]:
         """Epochs and periodic coordination messages."""
         p = scenario.params
-        periods = {"dec.dekf.period": p.dekf.period} if self.full else {}
+        # `check` refuses a dec scenario without dekf; the tick guard runs before it.
+        periods = {"dec.dekf.period": p.dekf.period} if self.full and p.dekf else {}
         if p.coordination.mode == "periodic":
             periods["dec.coordination.period"] = p.coordination.period
         return periods
@@ -347,7 +423,9 @@ class _Dec:
         if not self.full:
             if coordination.mode == "continuous":
                 return [
-                    CoordinationNetwork(gamma0, topology.laplacian(), omega_bar, coordination.k_c)
+                    DecCoordinationNetwork(
+                        gamma0, topology.laplacian(), omega_bar, coordination.k_c
+                    )
                 ]
             return [
                 CoordinationTracker(
@@ -408,21 +486,22 @@ class _Dec:
             )
         return out
 
-    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
+    def metrics(self, scenario, run: RunTables) -> dict:
         """The metrics of the module docstring."""
-        p, n = scenario.params, topology.n
+        events, signals, records, reports = run.events, run.signals, run.records, run.reports
+        p, n = scenario.params, run.topology.n
         t, gamma = scalar_matrix(signals, "gamma", n)
         out = _coordination_metrics(p, scenario.horizon, t, gamma) if n > 1 else {}
         _, rate = scalar_matrix(signals, "gamma_dot", n)
         late = t >= p.report.rate_after - 1e-9
         per = {"gamma_dot_dev_mean": np.mean(np.abs(rate[late] - p.curve.omega_bar), axis=0)}
-        kinds = events.column("msg_kind").to_numpy(zero_copy_only=False)
-        event = events.column("kind").to_numpy(zero_copy_only=False)
-        sent = event == "broadcast"
-        out["coord_broadcasts"] = int(np.sum(sent & (kinds == "coord")))
+        sent = _equals(events, "kind", "broadcast")
+        coord = _equals(events, "msg_kind", "coord")
+        out["coord_broadcasts"] = int(np.sum(sent & coord))
         for kind in ("dekf", "coord") if self.full else ("coord",):
-            out[f"{kind}_lost"] = int(np.sum((event == "drop") & (kinds == kind)))
-            out[f"{kind}_stale"] = int(np.sum((event == "stale") & (kinds == kind)))
+            mine = coord if kind == "coord" else _equals(events, "msg_kind", kind)
+            out[f"{kind}_lost"] = int(np.sum(_equals(events, "kind", "drop") & mine))
+            out[f"{kind}_stale"] = int(np.sum(_equals(events, "kind", "stale") & mine))
         if p.coordination.mode == "etc":
             baseline = n * scenario.horizon / p.coordination.period
             out["coord_savings"] = 1.0 - out["coord_broadcasts"] / baseline
@@ -434,39 +513,58 @@ class _Dec:
             out["pos_cov_sqrt_lmax_spread"] = float((final.max() - final.min()) / final.mean())
             if n > 1:
                 out["tail_angle_dev_deg"] = _formation_deviation(p, scenario.horizon, t, signals, n)
-            out["dekf_broadcasts"] = int(np.sum(sent & (kinds == "dekf")))
+            out["dekf_broadcasts"] = int(np.sum(sent & _equals(events, "msg_kind", "dekf")))
             for name in ("dekf_late", "dekf_missing"):
                 out[name] = int(sum(rep[name] for rep in reports.values()))
             if p.dekf.mode == "etc":
                 epochs = math.floor(scenario.horizon / p.dekf.period + 1e-9) + 1
                 out["dekf_savings"] = 1.0 - out["dekf_broadcasts"] / (n * epochs)
                 out["kld_excess_max"] = _kld_excess(records)
-        # The worst tracker: the largest value, the smallest for a lower end.
-        out.update({name: float(_worst(name, values)) for name, values in per.items()})
+        # The worst tracker: the largest value, the smallest for a lower end; a NaN (a settle
+        # time that never happened) is the worst and is written null.
+        out.update({name: _finite_or_none(_worst(name, values)) for name, values in per.items()})
         out["agents"] = {
-            str(i + 1): {name: float(values[i]) for name, values in per.items()} for i in range(n)
+            str(i + 1): {name: _finite_or_none(values[i]) for name, values in per.items()}
+            for i in range(n)
         }
         return out
 
-    def figures(self, scenario, topology, events, signals, records, folder):
+    def figures(self, scenario, run: RunTables, folder: Path, companions=None) -> list[Path]:
         """Figs. 6.8-6.16: trajectories with ellipses, errors, gamma and gamma'."""
         from etcsim.dec import figures
 
-        return figures.draw(scenario, topology, events, signals, records, folder, self.full)
+        tables = (run.topology, run.events, run.signals, run.records)
+        return figures.draw(scenario, *tables, folder, self.full)
+
+
+def _equals(table, column: str, value: str) -> np.ndarray:
+    """Rows of `table` whose string `column` is `value`, as a boolean mask.
+
+    Compared in Arrow: ``to_numpy`` of a string column makes a Python string per row, 30 MB for
+    the event log of a long run.
+    """
+    return pc.equal(table.column(column), value).fill_null(False).to_numpy(zero_copy_only=False)
 
 
 def _worst(name: str, values: np.ndarray) -> float:
-    """The worst tracker's value of metric `name`: the minimum of a lower end, else the max."""
+    """The worst tracker's value of metric `name`: the minimum of a lower end, else the max
+    (NaN if any tracker's is NaN)."""
     return values.min() if name.endswith("_min") else values.max()
 
 
 def _last_exceedance(t: np.ndarray, values: np.ndarray, threshold: float) -> float:
-    """The first grid time from which `values` < `threshold` for good (0 if always)."""
+    """The first grid time from which `values` < `threshold` for good: 0 if always, NaN if
+    never (still at or above it at the last grid time; the summary writes null)."""
     above = np.flatnonzero(values >= threshold)
     if not above.size:
         return 0.0
     k = above[-1] + 1
-    return float(t[k]) if k < t.size else float(t[-1])
+    return float(t[k]) if k < t.size else math.nan
+
+
+def _finite_or_none(value: float) -> float | None:
+    """`value` as a float, None for NaN (JSON has no NaN: a settle time that never happened)."""
+    return None if math.isnan(value) else float(value)
 
 
 def _coordination_metrics(p: DecParams, horizon: float, t, gamma) -> dict:
@@ -477,7 +575,7 @@ def _coordination_metrics(p: DecParams, horizon: float, t, gamma) -> dict:
     return {
         "coord_err_tail": float(spread[tail].max()),
         "coord_err_after": float(spread[t >= p.report.rate_after - 1e-9].max()),
-        "coord_settle_time": _last_exceedance(t, spread, p.report.settle_coord),
+        "coord_settle_time": _finite_or_none(_last_exceedance(t, spread, p.report.settle_coord)),
     }
 
 

@@ -7,7 +7,9 @@ restart there.
 
 Same-instant order, imposed by the engine through simpy event priorities (simpy alone orders
 ties by scheduling order): topology changes, then deliveries, then the agents' own triggers,
-then ticks, then late ticks, then plain re-plans; within each class, by agent id. At every
+then ticks, then late ticks, then the network's MAC actions (a run with ``channel.mac``, spec
+07 M7: a message enqueued by any hook at an instant can go on the air at that instant), then
+plain re-plans; within each class, by agent id. At every
 restart the agent applies, in this order, the deliveries that have arrived (by arrival order),
 then every trigger whose function is already ``>= -trigger_tol`` (a crossing detector misses one
 satisfied at the segment start, spec 02 §4.6), then a due tick, re-testing the triggers after
@@ -34,9 +36,10 @@ from collections import deque
 import numpy as np
 import simpy
 
-from etcsim.engine.behaviour import Behaviour, CompiledDerivative, Reset, TickGrid
+from etcsim.engine.behaviour import Behaviour, Reset, TickGrid
 from etcsim.engine.channel import Delivery
-from etcsim.engine.integrate import LtiPropagator, Segment, propagate_ode
+from etcsim.engine.integrate import OdePropagator, Segment, SolverStats, SwitchedPropagator
+from etcsim.engine.settings import SolverSpec
 from etcsim.engine.zeno import projected_firings
 from etcsim.errors import SchedulingError, SolverError, ZenoError
 
@@ -46,7 +49,7 @@ __all__ = ["HybridAgent", "Priority", "Wake"]
 class Priority:
     """Classes of same-instant events, lowest first; `of` adds the agent id as tie-break."""
 
-    TOPOLOGY, DELIVERY, TRIGGER, TICK, LATE_TICK, REPLAN, END = range(1, 8)
+    TOPOLOGY, DELIVERY, TRIGGER, TICK, LATE_TICK, NETWORK, REPLAN, END = range(1, 9)
     _SPAN = 1 << 24
 
     @classmethod
@@ -70,6 +73,27 @@ class Wake(simpy.Event):
         self.env.schedule(self, priority, delay)
 
 
+def propagator_for(behaviour: Behaviour, solver: SolverSpec) -> SwitchedPropagator:
+    """The propagator of `behaviour`'s segments, chosen once from the settings: its compiled
+    right-hand side where it offers one and ``solver`` asks for compiled RK45 (behaviour rule
+    14), else its ``derivative`` under ``solver.method``; exact LTI segments where ``lti()``
+    gives dynamics."""
+    tolerances = {
+        "rtol": solver.rtol,
+        "atol": solver.atol,
+        "max_step": solver.max_step or math.inf,
+    }
+    compiled = getattr(behaviour, "compiled", None)
+    if solver.compiled and solver.method == "RK45" and compiled and compiled() is not None:
+        # numba loads with the first compiled propagator (imports only where used).
+        from etcsim.engine.compiled import CompiledPropagator
+
+        nonlinear = CompiledPropagator(compiled, **tolerances)
+    else:
+        nonlinear = OdePropagator(behaviour.derivative, method=solver.method, **tolerances)
+    return SwitchedPropagator(behaviour.lti, solver.lti_scan_step, nonlinear)
+
+
 class HybridAgent:
     """Runs one `Behaviour` as a simpy process; see the module docstring for the loop.
 
@@ -79,6 +103,12 @@ class HybridAgent:
         The owning simulation (clock, channel, trace, settings).
     behaviour : Behaviour
         The passive mechanism object.
+
+    Attributes
+    ----------
+    stats : SolverStats
+        What the agent's segments cost: every segment's at its planning, each refinement's
+        when it runs.
     """
 
     def __init__(self, sim, behaviour: Behaviour) -> None:
@@ -107,10 +137,9 @@ class HybridAgent:
         self._late: TickGrid | None = getattr(behaviour, "late_ticks", None)
         self._next_late = self._late.first(t0) if self._late is not None else math.inf
         self._observe = getattr(behaviour, "observe", None)
-        self._compiled_rhs = getattr(behaviour, "compiled", None)
         self._sample_estimates = getattr(behaviour, "sample_estimates", None)
-        self._lti_key = None
-        self._lti: LtiPropagator | None = None
+        self._propagator = propagator_for(behaviour, sim.solver)
+        self.stats = SolverStats()
 
     # --- called by the simulation ---------------------------------------------------------
 
@@ -176,7 +205,7 @@ class HybridAgent:
             planned = yield self._gate
             while planned is not None and seg.needs_refine:
                 # Reached a suspect window undisturbed: resolve it now.
-                self._refine(seg)
+                self.stats += seg.refine()
                 self._gate = Wake(env)
                 self._arm(seg.t1, self._klass(seg))
                 planned = yield self._gate
@@ -217,39 +246,12 @@ class HybridAgent:
         sim, b = self.sim, self.behaviour
         t_stop = min(sim.t_end, t + sim.solver.lookahead, self._next_own())
         exact = [b.triggers[k] for k in self._exact]
-        lti = b.lti()
-        if lti is not None:
-            if lti is not self._lti_key:
-                self._lti_key, self._lti = lti, LtiPropagator(lti, sim.solver.lti_scan_step)
-            seg = self._lti.propagate(t, z, t_stop, exact)
-        else:
-            s = sim.solver
-            compiled = self._compiled(s)
-            tolerances = {"rtol": s.rtol, "atol": s.atol, "max_step": s.max_step or math.inf}
-            try:
-                if compiled is not None and t_stop > t:
-                    # numba loads with the first compiled segment (imports only where used).
-                    from etcsim.engine.compiled import propagate_compiled
-
-                    seg = propagate_compiled(compiled, t, z, t_stop, exact, **tolerances)
-                else:
-                    seg = propagate_ode(
-                        b.derivative, t, z, t_stop, exact, method=s.method, **tolerances
-                    )
-            except SolverError as exc:
-                raise exc.for_agent(self.index + 1) from None
-        counters = sim.trace.counters
-        counters["segments"] += 1
-        counters["nfev"] += seg.nfev
-        counters["roots"] += seg.n_roots
-        counters["maxima"] += seg.n_maxima
+        try:
+            seg = self._propagator.propagate(t, z, t_stop, exact)
+        except SolverError as exc:
+            raise exc.for_agent(self.index + 1) from None
+        self.stats += seg.stats
         return seg, self._klass(seg)
-
-    def _compiled(self, solver) -> CompiledDerivative | None:
-        """The behaviour's compiled right-hand side, where the settings ask for it (rule 14)."""
-        if not (solver.compiled and solver.method == "RK45") or self._compiled_rhs is None:
-            return None
-        return self._compiled_rhs()
 
     def _klass(self, seg: Segment) -> int:
         """Priority class of the wake-up at the end of `seg`."""
@@ -262,14 +264,6 @@ class HybridAgent:
         if seg.t1 == self._next_late:
             return Priority.LATE_TICK
         return Priority.REPLAN
-
-    def _refine(self, seg: Segment) -> None:
-        before = seg.nfev, seg.n_roots, seg.n_maxima
-        seg.refine()
-        counters = self.sim.trace.counters
-        counters["nfev"] += seg.nfev - before[0]
-        counters["roots"] += seg.n_roots - before[1]
-        counters["maxima"] += seg.n_maxima - before[2]
 
     def _check_invariant(self, seg: Segment, t_new: float) -> None:
         """Record the invariant violations of the span of `seg` the agent lived through."""

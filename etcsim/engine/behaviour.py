@@ -48,9 +48,10 @@ Rules a behaviour follows:
     link, so one signal column per possible neighbour (NaN in the rows of agents that do not
     hear it) would grow with the square of the number of agents.
 14. Optional: ``compiled()`` returns a `CompiledDerivative`, the right-hand side ``derivative``
-    as a numba-compiled function, or ``None``; like ``lti()`` it may change only at a
-    discontinuity. With ``solver.method`` RK45 and ``solver.compiled`` on, the engine steps
-    such segments in compiled code (`etcsim.engine.compiled`).
+    as a numba-compiled function, or ``None`` when the behaviour has none, for the whole run;
+    its parameters may change only at a discontinuity. With ``solver.method`` RK45 and
+    ``solver.compiled`` on, the engine steps the nonlinear segments of a behaviour that has one
+    in compiled code (`etcsim.engine.compiled`); the choice is made once, when the agent starts.
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ __all__ = [
     "CompiledDerivative",
     "LtiDynamics",
     "Outgoing",
+    "PassiveDefaults",
     "Reset",
     "TickGrid",
     "Trigger",
@@ -201,6 +203,24 @@ class Behaviour(Protocol):
     def sample(self, t: np.ndarray, z: np.ndarray) -> Mapping[int, Mapping[str, np.ndarray]]: ...
 
     def position(self, z: np.ndarray) -> np.ndarray | None: ...
+
+
+class PassiveDefaults:
+    """The hooks most behaviours leave passive, written once: nonlinear dynamics (`lti` is
+    None), no ticks of its own (`next_tick` is inf), no position (a ``distance`` delay model
+    needs one). A behaviour that has them overrides these methods."""
+
+    def lti(self) -> LtiDynamics | None:
+        """No affine dynamics: segments are integrated (rule 2)."""
+        return None
+
+    def next_tick(self, after: float) -> float:
+        """No ticks of its own."""
+        return math.inf
+
+    def position(self, z: np.ndarray) -> np.ndarray | None:
+        """No position."""
+        return None
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,7 +11,14 @@ Models (YAML ``delay: {model: ...}`` and ``loss: {model: ...}``):
   (propagation at a finite speed, for acoustic links), ``empirical`` (drawn uniformly from a
   list of measured delays);
 * loss: ``none``, ``bernoulli``, ``gilbert_elliott`` (two-state bursts), ``outage`` (scheduled
-  windows).
+  windows), ``range_table`` (a loss probability piecewise linear in the sender-receiver
+  distance, spec 07 §7.1; with or without a MAC) and ``acoustic`` (the packet error rate of an
+  acoustic link budget, spec 07 §7.2; needs a MAC).
+
+The network keys (spec 07): ``mac`` switches the shared medium on (`etcsim.engine.network`);
+``phy``, ``encoding``, ``sizes``, ``queue`` and ``energy`` describe the modem, the message
+sizes, the transmit queues and the modem powers. With ``mac: {model: none}`` (the default)
+they are validated but inert, and the channel is exactly the one above.
 
 Plug-ins: an installed distribution adds delay models through the entry-point group
 ``etcsim.delays`` and loss models through ``etcsim.losses`` (two groups, so that a name is
@@ -48,6 +55,13 @@ import numpy as np
 from etcsim import plugins
 from etcsim.config import Tag, config, param
 from etcsim.errors import SchedulingError
+from etcsim.network.acoustic import AcousticLoss, reception_per
+from etcsim.network.energy import EnergySpec
+from etcsim.network.mac import Mac, NoMac
+from etcsim.network.phy import PhySpec
+from etcsim.network.queue import QueueSpec
+from etcsim.network.range_table import RangeTableLoss
+from etcsim.network.sizes import EncodingSpec, check_sizes
 
 __all__ = [
     "BUILTIN_DELAYS",
@@ -64,6 +78,7 @@ __all__ = [
     "EmpiricalDelay",
     "LinkSpec",
     "Message",
+    "NETWORK_KEYS",
     "channel_model_entries",
 ]
 
@@ -85,20 +100,40 @@ class Message:
 
 @dataclass(frozen=True, slots=True)
 class Delivery:
-    """Message `msg` reaches agent `dst` at `t_recv`."""
+    """Message `msg` reaches agent `dst` at `t_recv`.
+
+    With a MAC (spec 07 §6.2) it also carries the on-air start `t_tx` of its transmission and
+    the end `t_rx_end` of its reception interval at `dst`; both are None without one.
+    """
 
     msg: Message
     dst: int
     t_recv: float
+    t_tx: float | None = None
+    t_rx_end: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
 class Drop:
-    """Message `msg` never reaches agent `dst`; `reason` names the loss model."""
+    """Message `msg` never reaches agent `dst`; `reason` names the loss model.
+
+    Without a MAC a drop happens at the send instant. With one (spec 07 §4 M6) `t` is the
+    instant of the decision (the on-air start `t_tx` for ``range`` and the loss models, the
+    reception end `t_rx_end` for ``half_duplex`` and ``collision``); `t_rx_end` is None for a
+    ``range`` drop, whose receiver hears nothing.
+    """
 
     msg: Message
     dst: int
     reason: str
+    t: float | None = None
+    t_tx: float | None = None
+    t_rx_end: float | None = None
+
+    @property
+    def t_drop(self) -> float:
+        """The instant of the drop row: `t`, else the send instant."""
+        return self.msg.t_sent if self.t is None else self.t
 
 
 # --- delay models -------------------------------------------------------------------------
@@ -299,7 +334,7 @@ class OutageLoss:
         return any(a <= t < b for a, b in self.windows)
 
 
-_LOSSES = NoLoss | BernoulliLoss | GilbertElliottLoss | OutageLoss
+_LOSSES = NoLoss | BernoulliLoss | GilbertElliottLoss | OutageLoss | RangeTableLoss | AcousticLoss
 BUILTIN_LOSSES = _by_name(_LOSSES)
 """The loss models shipped with etcsim, which the README's scenario reference documents."""
 
@@ -456,9 +491,18 @@ class LinkSpec:
     loss: Loss | None = param(None, doc="loss model on this link")
 
 
+NETWORK_KEYS = ("mac", "phy", "encoding", "sizes", "queue", "energy")
+"""The keys of ``channel`` that only a MAC reads (spec 07 §1.4)."""
+
+
 @config
 class ChannelSpec:
-    """The network channel: default delay and loss, per-link overrides, receiver policy."""
+    """The network channel: default delay and loss, per-link overrides, receiver policy.
+
+    With ``mac`` other than none (spec 07) the channel is a shared half-duplex medium:
+    ``delay`` is then the propagation delay of each link, and ``phy``, ``encoding``,
+    ``sizes``, ``queue`` and ``energy`` apply (`etcsim.engine.network`).
+    """
 
     delay: Delay = param(default_factory=ConstantDelay, doc="default delay model")
     loss: Loss = param(default_factory=NoLoss, doc="default loss model")
@@ -469,13 +513,45 @@ class ChannelSpec:
         "of their sender and kind, "
         "or apply every message in arrival order",
     )
+    mac: Mac = param(
+        default_factory=NoMac,
+        doc="medium access control; none: no network layer (the other network keys inert)",
+    )
+    phy: PhySpec = param(default_factory=PhySpec, doc="the modem: bit rate, frames, range")
+    encoding: EncodingSpec = param(
+        default_factory=EncodingSpec, doc="bits of a declared message: header and numbers"
+    )
+    sizes: dict = param(
+        default_factory=dict,
+        doc="size of a message kind in bits, header included: {kind: bits}, overriding the "
+        "model's declaration",
+    )
+    queue: QueueSpec = param(default_factory=QueueSpec, doc="the transmit queue of each node")
+    energy: EnergySpec = param(default_factory=EnergySpec, doc="modem powers by state")
+
+    @property
+    def network(self) -> bool:
+        """Whether a MAC is set: the shared medium of spec 07 instead of today's channel."""
+        return self.mac.model != "none"
+
+    def omitted_fields(self) -> tuple[str, ...]:
+        """The fields `etcsim.scenario.typed.to_data` leaves out: the network keys when no MAC
+        is set and each is at its default, so that a scenario without a network resolves to
+        the text it had before the network layer (spec 07 §1.4)."""
+        if self.network or any(getattr(self, k) != getattr(_DEFAULT, k) for k in NETWORK_KEYS):
+            return ()
+        return NETWORK_KEYS
 
     def check(self) -> list[tuple[str, str]]:
-        """Each override is of a link between two agents, and of each link at most once.
+        """Each override is of a link between two agents, and of each link at most once;
+        ``sizes`` holds integers >= 1.
 
         Whether the agents exist and the link is an edge of a graph of the scenario is checked
-        by the loader, which knows the graphs.
+        by the loader, which knows the graphs, and so are the checks that need the model (its
+        message kinds, its positions) or the MAC (`etcsim.engine.network.network_problems`).
         """
+        for kind, message in check_sizes(self.sizes, {}):
+            return [(f"sizes.{kind}", message)]
         first: dict[tuple[int, int], int] = {}
         for k, ln in enumerate(self.links):
             link = f"{ln.src} -> {ln.dst}"
@@ -488,6 +564,9 @@ class ChannelSpec:
                 return [(f"links.{k}", f"expected one override per link, found {again}")]
             first[(ln.src, ln.dst)] = k
         return []
+
+
+_DEFAULT = ChannelSpec()
 
 
 class _Link:
@@ -536,16 +615,42 @@ class Channel:
         """Outcome of `msg` at each receiver; `distances` are sender-receiver distances in m."""
         out: list[Delivery | Drop] = []
         for dst, dist in zip(receivers, distances, strict=True):
-            link = self._link(msg.src, dst)
-            if link.loss.lost(link.rng, msg.t_sent, link.state):
-                out.append(Drop(msg, dst, link.loss.model))
+            reason = self.lost(msg.src, dst, msg.t_sent, dist)
+            if reason is not None:
+                out.append(Drop(msg, dst, reason))
                 continue
-            delay = link.delay.sample(link.rng, dist)
-            if not 0.0 <= delay < np.inf:  # a plug-in's; NaN fails too
-                raise SchedulingError(
-                    f"delay model {link.delay.model!r} drew {delay!r} s on link "
-                    f"{msg.src + 1} -> {dst + 1} at t={msg.t_sent!r} s; expected a finite "
-                    "delay >= 0"
-                )
-            out.append(Delivery(msg, dst, msg.t_sent + delay))
+            out.append(Delivery(msg, dst, msg.t_sent + self.delay(msg.src, dst, msg.t_sent, dist)))
         return out
+
+    def lost(
+        self, src: int, dst: int, t: float, distance: float, on_air_bits: int | None = None
+    ) -> str | None:
+        """One loss draw on link `src` -> `dst` (0-based) for a transmission at `t`: the loss
+        model's name when the message is lost, else None.
+
+        ``range_table`` loses it with probability P(`distance`) and ``acoustic`` with the
+        packet error rate of `on_air_bits` at `distance` (spec 07 §7), each with one uniform
+        draw; the other models decide as their ``lost`` says.
+        """
+        link = self._link(src, dst)
+        loss = link.loss
+        if isinstance(loss, RangeTableLoss):
+            lost = link.rng.random() < loss.probability(distance)
+        elif isinstance(loss, AcousticLoss):
+            phy = self.spec.phy
+            p = reception_per(distance, on_air_bits, phy.bit_rate, phy.acoustic, loss.modulation)
+            lost = link.rng.random() < p
+        else:
+            lost = loss.lost(link.rng, t, link.state)
+        return loss.model if lost else None
+
+    def delay(self, src: int, dst: int, t: float, distance: float) -> float:
+        """One delay draw on link `src` -> `dst` (0-based) for a message sent at `t`, in s."""
+        link = self._link(src, dst)
+        delay = link.delay.sample(link.rng, distance)
+        if not 0.0 <= delay < np.inf:  # a plug-in's; NaN fails too
+            raise SchedulingError(
+                f"delay model {link.delay.model!r} drew {delay!r} s on link "
+                f"{src + 1} -> {dst + 1} at t={t!r} s; expected a finite delay >= 0"
+            )
+        return delay

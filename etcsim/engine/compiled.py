@@ -7,14 +7,15 @@ microseconds instead of scipy's ~40 us of Python and small-array numpy calls. It
 of steps as arrays, and the solver's state after them, from which a later call continues exactly;
 triggers are not evaluated inside.
 
-`propagate_compiled` steps a segment in chunks (16 steps, doubling up to 4096) and checks each
-chunk's steps at once: each step's interpolant at the five check points of
-`etcsim.engine.integrate` (both ends and three interior points), every trigger on all of them in
-one vectorised call, and the rule-1 bound of `etcsim.engine.crossing` in array operations; only
-the steps that bound does not clear go through `suspect_windows` and `CrossingScan`, in time
-order, up to the first crossing. The guarantee of `etcsim.engine.crossing` holds as on the scipy
-path (the same samples per step and the same rule). Steps of the chunk after the first crossing
-are discarded: at a few microseconds each, cheaper than a Python call per step.
+`CompiledPropagator` steps a segment in chunks (16 steps, doubling up to 4096) and checks each
+chunk's steps at once, with the sampler and the crossing check of every propagator
+(`etcsim.engine.integrate.sample_steps`, `Segment.check_steps`): each step's interpolant at the
+five check points (both ends and three interior points), every trigger on all of them in one
+vectorised call, and the rule-1 bound of `etcsim.engine.crossing` in array operations; only the
+steps that bound does not clear go through `suspect_windows` and `CrossingScan`, in time order,
+up to the first crossing. The guarantee of `etcsim.engine.crossing` holds as on the scipy path
+(the same samples per step and the same rule). Steps of the chunk after the first crossing are
+discarded: at a few microseconds each, cheaper than a Python call per step.
 
 The arithmetic is scipy's algorithm, not its bits: stages and norms are summed in compiled loops
 and the model's functions come from the compiled libm, so states differ from scipy's in the last
@@ -30,18 +31,23 @@ processes load the machine code (a fraction of a second, with numba's import).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable
 
 import numpy as np
 from numba import njit, types
 
-from etcsim.engine.behaviour import CompiledDerivative, Trigger
-from etcsim.engine.crossing import CrossingScan, clearly_quiet_stretches, suspect_windows
-from etcsim.engine.integrate import Segment
+from etcsim.engine.behaviour import CompiledDerivative
+from etcsim.engine.integrate import (
+    CHECK_POWERS,
+    Propagator,
+    Segment,
+    sample_steps,
+    trigger_values,
+)
 from etcsim.errors import SolverError
 from etcsim.interrupts import call_interruptibly
 
-__all__ = ["RHS_SIGNATURE", "DenseSteps", "dormand_prince", "propagate_compiled"]
+__all__ = ["RHS_SIGNATURE", "CompiledPropagator", "DenseSteps", "dormand_prince"]
 
 _VECTOR, _MATRIX, _TENSOR = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
 RHS_SIGNATURE = types.void(types.float64, _VECTOR, _VECTOR, _VECTOR)
@@ -81,13 +87,12 @@ _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 
 # Status codes of `dormand_prince`.
 OK, TOO_SMALL_STEP, NON_FINITE_START = 0, 1, 2
-# Steps of the first chunk of a segment, doubling up to the last (`propagate_compiled`).
+# Steps of the first chunk of a segment, doubling up to the last (`CompiledPropagator`).
 _FIRST_CHUNK, _MAX_CHUNK = 16, 4096
 
-# Check points of a step as fractions of it (those of the scipy path) and the powers
-# x, x^2, x^3, x^4 of the interior and end ones, for y_old + h Q p(x).
-_CHECKS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
-_CHECK_POWERS = np.cumprod(np.tile(_CHECKS[1:], (4, 1)), axis=0)
+# The powers x, x^2, x^3, x^4 of a step's interior and end check points (those of the scipy
+# path), for y_old + h Q p(x).
+_CHECK_POWERS = CHECK_POWERS[3]
 
 
 @njit(cache=True)
@@ -284,104 +289,90 @@ def _powers(x: np.ndarray) -> np.ndarray:
     return np.stack([x, x2, x3, x3 * x])
 
 
-def propagate_compiled(
-    compiled: CompiledDerivative,
-    t0: float,
-    z0: np.ndarray,
-    t_end: float,
-    triggers: Sequence[Trigger],
-    *,
-    rtol: float,
-    atol: float,
-    max_step: float = math.inf,
-) -> Segment:
-    """`etcsim.engine.integrate.propagate_ode` with RK45 stepped in compiled code.
+class CompiledPropagator(Propagator):
+    """RK45 segments stepped in compiled code (`dormand_prince`), checked chunk by chunk.
 
-    Parameters as `propagate_ode`'s, with the compiled right-hand side for `fun`; requires
-    ``t_end > t0``. The steps come in chunks of `_FIRST_CHUNK` steps, doubling up to
-    `_MAX_CHUNK`, each checked before the next is computed: a crossing soon after `t0` costs a
-    few steps beyond it, not the whole span to `t_end`.
+    The steps come in chunks of `_FIRST_CHUNK` steps, doubling up to `_MAX_CHUNK`, each checked
+    before the next is computed: a crossing soon after the segment start costs a few steps
+    beyond it, not the whole span to the planned end.
+
+    Parameters
+    ----------
+    compiled : callable
+        The behaviour's ``compiled()``, read at every segment start: its parameters may change
+        at a discontinuity (behaviour rule 14).
+    rtol, atol, max_step : float
+        As `etcsim.engine.integrate.OdePropagator`'s.
     """
-    rhs, params = compiled.rhs, compiled.params
-    t0, t_end, rtol, atol, max_step = map(float, (t0, t_end, rtol, atol, max_step))
-    y = np.ascontiguousarray(z0, dtype=float)
-    f, h_abs = np.empty_like(y), 0.0
-    seg = Segment(t0, t0, None, None, triggers)
-    g = _at_instant(triggers, t0, y)
-    parts, t, chunk = [], t0, _FIRST_CHUNK
-    while True:
-        # A SIGINT handled inside numba's dispatch of the call left an exception set there
-        # (a SystemError, not a KeyboardInterrupt): note it, raise once the call returns.
-        ts, y_old, Q, y, f, h_abs, nfev, status = call_interruptibly(
-            dormand_prince, rhs, params, t, y, f, h_abs, t_end, rtol, atol, max_step, chunk
-        )
-        if status == NON_FINITE_START:
-            raise SolverError(t0, "RK45", "non-finite right-hand side")
-        seg.nfev += nfev
-        part = DenseSteps(ts, ts[:-1], np.diff(ts), y_old, Q)
-        if part.h.size:
-            parts.append(part)
-            if triggers:
-                g = _first_crossing(seg, part, g)
-                if seg.which is not None:
-                    break
-        t = float(ts[-1])
-        if status != OK or t >= t_end:
-            break
-        chunk = min(2 * chunk, _MAX_CHUNK)
-    if seg.which is None:
-        seg.t1 = t
-        if status == TOO_SMALL_STEP:
-            raise SolverError(t, "RK45", _failure(compiled, t, y))
-    # Here at least one step was taken: a failure before any raised above.
-    seg.evaluate = DenseSteps.joined(parts)
-    return seg
+
+    def __init__(
+        self,
+        compiled: Callable[[], CompiledDerivative],
+        *,
+        rtol: float,
+        atol: float,
+        max_step: float = math.inf,
+    ) -> None:
+        self.compiled = compiled
+        self.rtol, self.atol, self.max_step = float(rtol), float(atol), float(max_step)
+
+    def _propagate_impl(self, seg: Segment, z0: np.ndarray) -> None:
+        compiled = self.compiled()
+        rhs, params = compiled.rhs, compiled.params
+        rtol, atol, max_step = self.rtol, self.atol, self.max_step
+        t0, t_end, triggers = float(seg.t0), float(seg.t1), seg.triggers
+        y = np.ascontiguousarray(z0, dtype=float)
+        f, h_abs = np.empty_like(y), 0.0
+        if triggers:
+            g = trigger_values(triggers, np.array([t0]), y[:, None])[:, 0]
+        parts, t, chunk = [], t0, _FIRST_CHUNK
+        while True:
+            # A SIGINT handled inside numba's dispatch of the call left an exception set there
+            # (a SystemError, not a KeyboardInterrupt): note it, raise once the call returns.
+            ts, y_old, Q, y, f, h_abs, nfev, status = call_interruptibly(
+                dormand_prince, rhs, params, t, y, f, h_abs, t_end, rtol, atol, max_step, chunk
+            )
+            if status == NON_FINITE_START:
+                raise SolverError(t0, "RK45", "non-finite right-hand side")
+            seg.stats.nfev += nfev
+            part = DenseSteps(ts, ts[:-1], np.diff(ts), y_old, Q)
+            if part.h.size:
+                parts.append(part)
+                if triggers:
+                    g = _check_part(seg, part, g)
+                    if seg.which is not None:
+                        break
+            t = float(ts[-1])
+            if status != OK or t >= t_end:
+                break
+            chunk = min(2 * chunk, _MAX_CHUNK)
+        if seg.which is None:
+            seg.t1 = t
+            if status == TOO_SMALL_STEP:
+                raise SolverError(t, "RK45", _failure(compiled, t, y))
+        # Here at least one step was taken: a failure before any raised above.
+        seg.evaluate = DenseSteps.joined(parts)
 
 
-def _at_instant(triggers: Sequence[Trigger], t: float, z: np.ndarray) -> np.ndarray:
-    """Every trigger at one instant, shape (len(triggers),)."""
-    return np.array([float(trig.g(np.array([t]), z[:, None])[0]) for trig in triggers])
-
-
-def _first_crossing(seg: Segment, part: DenseSteps, g_start: np.ndarray) -> np.ndarray:
+def _check_part(seg: Segment, part: DenseSteps, g_start: np.ndarray) -> np.ndarray:
     """Check every step of `part` (module docstring), the triggers being `g_start` at its
-    start; at the first crossing set ``seg.t1`` and ``seg.which`` and cut `part` there. Returns
-    the triggers at the end of `part`."""
-    triggers, ts, h = seg.triggers, part.bounds, part.h
-    m, n_trig = h.size, len(triggers)
-    times = ts[:-1, None] + h[:, None] * _CHECKS
-    times[:, -1] = ts[1:]
-    # (n, m, 4): every step's interpolant at its interior and end check points.
-    states = part.y_old.T[:, :, None] + h[None, :, None] * (part.Q @ _CHECK_POWERS).transpose(
-        1, 0, 2
-    )
-    flat = states.reshape(states.shape[0], -1)
-    samples = np.empty((n_trig, m, _CHECKS.size))
-    for j, trig in enumerate(triggers):
-        samples[j, :, 1:] = np.asarray(trig.g(times[:, 1:].reshape(-1), flat)).reshape(m, 4)
-    samples[:, 0, 0] = g_start
-    samples[:, 1:, 0] = samples[:, :-1, -1]
-    quiet = clearly_quiet_stretches(samples)
-    starts_high = samples[:, :, 0].max(axis=0) >= 0.0
-    for k in np.flatnonzero(~quiet | starts_high):
-        step = samples[:, k]
-        if starts_high[k]:
-            seg.checks.append((times[k], step))
-        windows = suspect_windows(step)
-        if not windows:
-            continue
-        scan = CrossingScan(triggers, times[k], windows, step, part.step(k))
-        found = scan.first_crossing()
-        seg.nfev += scan.nfev
-        seg.n_roots += scan.n_roots
-        seg.n_maxima += scan.n_maxima
-        if found is not None:
-            seg.t1, seg.which = found
-            part.bounds = ts[: k + 2].copy()
-            part.bounds[-1] = seg.t1
-            part.t_old, part.h = part.t_old[: k + 1], part.h[: k + 1]
-            part.y_old, part.Q = part.y_old[: k + 1], part.Q[: k + 1]
-            break
+    start, and cut `part` at the first crossing. Returns the triggers at the end of `part`."""
+    ts, h = part.bounds, part.h
+
+    def states(_):
+        # (n, m, 4): every step's interpolant at its interior and end check points.
+        at = part.y_old.T[:, :, None] + h[None, :, None] * (part.Q @ _CHECK_POWERS).transpose(
+            1, 0, 2
+        )
+        return at.reshape(at.shape[0], -1)
+
+    times, samples = sample_steps(seg.triggers, ts[:-1, None], ts[1:, None], g_start, states)
+    k = seg.check_steps(times, samples, part.step)
+    if k is not None:
+        part.bounds = ts[: k + 2].copy()
+        part.bounds[-1] = seg.t1
+        part.t_old, part.h = part.t_old[: k + 1], part.h[: k + 1]
+        part.y_old, part.Q = part.y_old[: k + 1], part.Q[: k + 1]
     return samples[:, -1, -1]
 
 

@@ -28,7 +28,7 @@ with ``g > invariant_tol * |scale(t)|`` before the located crossing is a `Violat
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
@@ -38,6 +38,7 @@ from etcsim.engine.behaviour import Trigger
 __all__ = [
     "SAFETY",
     "CrossingScan",
+    "SolverStats",
     "Violation",
     "clearly_quiet_stretches",
     "suspect_windows",
@@ -186,6 +187,10 @@ def violations(
         Sample instants.
     values : ndarray, shape (m, K + 1)
         Trigger functions at `times`.
+    invariant_tol : float
+        The tolerated excess, as a fraction of each trigger's `Trigger.scale` (1 without one).
+    until : float
+        Samples from this instant on are not checked (the segment's end), in seconds.
     """
     n = int(np.searchsorted(times, until))
     if n == 0 or values[:, :n].max() <= 0.0:
@@ -197,6 +202,38 @@ def violations(
         for k in np.flatnonzero(excess > invariant_tol):
             found.append(Violation(float(times[k]), j, float(excess[k])))
     return found
+
+
+@dataclass(slots=True)
+class SolverStats:
+    """Solver statistics of segments, summed with ``+=`` into ``summary.json`` (``solver``).
+
+    Attributes
+    ----------
+    segments : int
+        Segments planned.
+    nfev : int
+        Right-hand side evaluations (ODE segments) and evaluations of the solution by the
+        trigger scan of exact LTI segments and by the crossing search.
+    roots, maxima : int
+        Roots located and suspect windows maximised by the crossing search.
+    """
+
+    segments: int = 0
+    nfev: int = 0
+    roots: int = 0
+    maxima: int = 0
+
+    def __iadd__(self, other: SolverStats) -> SolverStats:
+        self.segments += other.segments
+        self.nfev += other.nfev
+        self.roots += other.roots
+        self.maxima += other.maxima
+        return self
+
+    def as_dict(self) -> dict[str, int]:
+        """The counters by name, as ``summary.json`` lists them."""
+        return asdict(self)
 
 
 class CrossingScan:
@@ -219,8 +256,8 @@ class CrossingScan:
     -----
     Life cycle: `next_start` is the start of the earliest unresolved suspect window (None once
     all are resolved); `resolve_next` resolves it and returns ``(root, trigger)`` for the earliest
-    root in it, or None, after which the next window is pending. Counters ``nfev`` (state
-    evaluations), ``n_roots`` and ``n_maxima`` add up into the solver statistics.
+    root in it, or None, after which the next window is pending. Both resolving methods count
+    their work (state evaluations, roots, maxima) into the `SolverStats` they are given.
     """
 
     def __init__(
@@ -235,7 +272,6 @@ class CrossingScan:
         self.times = times
         self.values = values
         self.evaluate = evaluate
-        self.nfev = self.n_roots = self.n_maxima = 0
         self._pending = windows[::-1]
 
     @property
@@ -243,37 +279,41 @@ class CrossingScan:
         """Start of the earliest unresolved suspect window, or None."""
         return float(self.times[self._pending[-1][0]]) if self._pending else None
 
-    def resolve_next(self) -> tuple[float, int] | None:
-        """Resolve the earliest suspect window: its earliest root and trigger, or None."""
+    def resolve_next(self, stats: SolverStats) -> tuple[float, int] | None:
+        """Resolve the earliest suspect window: its earliest root and trigger, or None; the
+        work goes into `stats`."""
         k = self._pending[-1][0]
         lo, hi = float(self.times[k]), float(self.times[k + 1])
         best = None
         while self._pending and self._pending[-1][0] == k:
             j = self._pending.pop()[1]
-            root = self._root(j, lo, hi, bool(self.values[j, k + 1] >= 0.0))
+            root = self._root(j, lo, hi, bool(self.values[j, k + 1] >= 0.0), stats)
             if root is not None and (best is None or root < best[0]):
                 best = (root, j)
         if best is not None:
             self._pending.clear()
         return best
 
-    def first_crossing(self) -> tuple[float, int] | None:
-        """Resolve every suspect window in order up to the first root."""
+    def first_crossing(self, stats: SolverStats) -> tuple[float, int] | None:
+        """Resolve every suspect window in order up to the first root; the work goes into
+        `stats`."""
         while self._pending:
-            found = self.resolve_next()
+            found = self.resolve_next(stats)
             if found is not None:
                 return found
         return None
 
-    def _g(self, j: int, t: float) -> float:
-        self.nfev += 1
-        return float(self.triggers[j].g(t, self.evaluate(t)))
+    def _root(self, j: int, lo: float, hi: float, rises: bool, stats: SolverStats) -> float | None:
+        g, evaluate = self.triggers[j].g, self.evaluate
 
-    def _root(self, j: int, lo: float, hi: float, rises: bool) -> float | None:
+        def g_at(s: float) -> float:
+            stats.nfev += 1
+            return float(g(s, evaluate(s)))
+
         if not rises:
-            self.n_maxima += 1
+            stats.maxima += 1
             res = minimize_scalar(
-                lambda s: -self._g(j, s),
+                lambda s: -g_at(s),
                 bounds=(lo, hi),
                 method="bounded",
                 options={"xatol": _MAX_XTOL * (hi - lo)},
@@ -281,6 +321,6 @@ class CrossingScan:
             if -res.fun < 0.0:
                 return None
             hi = float(res.x)
-        self.n_roots += 1
-        root = brentq(lambda s: self._g(j, s), lo, hi, xtol=_ROOT_TOL, rtol=_ROOT_TOL)
+        stats.roots += 1
+        root = brentq(g_at, lo, hi, xtol=_ROOT_TOL, rtol=_ROOT_TOL)
         return float(root)

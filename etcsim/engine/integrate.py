@@ -1,14 +1,19 @@
 """Segment propagators: the local state between two discontinuities, as a dense-output object.
 
-Two paths share one result type, `Segment` (style C3), and one crossing search,
-`etcsim.engine.crossing.CrossingScan`, which guarantees that no crossing of an exact trigger is
-missed inside a step or a scan window (see that module for the guarantee and its tolerance):
+One contract, `Propagator`, has the shape of scipy's ``OdeSolver``: the public `propagate` keeps
+the books and calls one private hook, ``_propagate_impl``. Three propagators implement it and
+share one result type, `Segment` (style C3), one sampler of solver steps, `sample_steps`, and one
+crossing check, `Segment.check_steps`, which runs `etcsim.engine.crossing.CrossingScan` (no
+crossing of an exact trigger is missed inside a step or a scan window; see that module for the
+guarantee and its tolerance) and counts its cost into the segment's `SolverStats`:
 
-* `propagate_ode`: steps a `scipy.integrate` solver (any ``solver.method``) and, on every step,
-  samples each trigger function on the step interpolant at its ends and three interior points;
+* `OdePropagator`: steps a `scipy.integrate` solver (any ``solver.method``) and samples each
+  trigger function on every step's interpolant at its ends and three interior points (`CHECKS`);
   the first crossing is located by brentq on the interpolant (to 4 EPS, as solve_ivp does), so
   an event time is as exact as the interpolant, which ``rtol``/``atol`` control.
-* `LtiPropagator.propagate`: for affine time-invariant dynamics the solution is
+* `etcsim.engine.compiled.CompiledPropagator`: the same RK45 steps taken in compiled code, in
+  chunks of steps sampled at once.
+* `LtiPropagator`: for affine time-invariant dynamics the solution is
   ``exp(M_a (t - t0)) [z0; 1]``, evaluated exactly from one eigendecomposition of the augmented
   matrix ``M_a`` (or `scipy.linalg.expm` when it is defective). The trigger functions are scanned
   on a grid of at most ``scan_step`` (four windows at least) and the suspect windows are resolved
@@ -18,7 +23,11 @@ missed inside a step or a scan window (see that module for the guarantee and its
   (``needs_refine``), and the agent calls `Segment.refine` when it actually reaches it. Most plans
   are cut short by a message arrival, and their roots are never needed.
 
-Both paths keep the check points where a trigger rose above zero, and
+An agent holds one `SwitchedPropagator`, chosen once from its behaviour and the settings
+(`etcsim.engine.agent.propagator_for`): exact LTI while the behaviour's ``lti()`` gives dynamics,
+else its nonlinear propagator, compiled or scipy-stepped.
+
+Every propagator keeps the check points where a trigger rose above zero, and
 `Segment.violations_before` reports those where it exceeded ``invariant_tol`` times its
 threshold without firing (`Violation`) on the span the agent actually lived through.
 """
@@ -26,6 +35,7 @@ threshold without firing (`Violation`) on the span the agent actually lived thro
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -33,25 +43,42 @@ import numpy as np
 from scipy.linalg import expm
 
 from etcsim.engine.behaviour import LtiDynamics, Trigger
-from etcsim.engine.crossing import CrossingScan, Violation, suspect_windows, violations
+from etcsim.engine.crossing import (
+    CrossingScan,
+    SolverStats,
+    Violation,
+    clearly_quiet_stretches,
+    suspect_windows,
+    violations,
+)
 from etcsim.errors import SolverError
 
-__all__ = ["LtiPropagator", "Segment", "propagate_ode"]
+__all__ = [
+    "CHECKS",
+    "LtiPropagator",
+    "OdePropagator",
+    "Propagator",
+    "Segment",
+    "SolverStats",
+    "SwitchedPropagator",
+    "propagate_ode",
+    "sample_steps",
+    "trigger_values",
+]
 
 # Above this eigenvector condition number the eigendecomposition is not trusted.
 _MAX_EIGVEC_COND = 1e8
-# Check points of an ODE step, as fractions of the step: with both ends, five samples determine
-# the quartic interpolant of RK45 and give three second differences.
-_CHECKS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+CHECKS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+"""Check points of a solver step, as fractions of the step: with both ends, five samples
+determine the quartic interpolant of RK45 and give three second differences."""
 # Fewest windows of an LTI scan, so that every window has a sampled second difference.
 _MIN_WINDOWS = 4
 # NOTE: RK23/RK45 (interpolant orders 2 and 3) interpolate as y_old + h Q p(x), p the powers
 # x, x^2, .. of x = (t - t_old)/h.
 # At the fixed check fractions p is a constant matrix: one product per step instead of the
 # interpolant's own set-up, which costs as much as the rest of the per-step check.
-_CHECK_POWERS = {
-    order: np.cumprod(np.tile(_CHECKS[1:], (order + 1, 1)), axis=0) for order in (2, 3)
-}
+CHECK_POWERS = {order: np.cumprod(np.tile(CHECKS[1:], (order + 1, 1)), axis=0) for order in (2, 3)}
+"""The powers ``x, x^2, ..`` of the interior and end `CHECKS`, by interpolant order."""
 
 
 @dataclass(slots=True)
@@ -65,9 +92,8 @@ class Segment:
         the start of the next suspect window while ``needs_refine``.
     which : int or None
         Index of the exact trigger that crosses at ``t1``, or None when the segment simply ends.
-    nfev, n_roots, n_maxima : int
-        Right-hand side (or propagator) evaluations, located roots and window maximisations,
-        for solver statistics.
+    stats : SolverStats
+        What the segment cost, the refinements included.
     checks : list of (ndarray, ndarray)
         Check points ``(times, values)`` of the stretches that can hold a violation, for
         `violations_before`. Samples before the first suspect window are negative by
@@ -79,11 +105,9 @@ class Segment:
     t0: float
     t1: float
     which: int | None
-    evaluate: Callable[[float | np.ndarray], np.ndarray]
+    evaluate: Callable[[float | np.ndarray], np.ndarray] | None
     triggers: Sequence[Trigger] = ()
-    nfev: int = 0
-    n_roots: int = 0
-    n_maxima: int = 0
+    stats: SolverStats = field(default_factory=SolverStats)
     checks: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     scan: CrossingScan | None = None
     t_plan: float = math.nan
@@ -104,20 +128,76 @@ class Segment:
             found += violations(self.triggers, times, values, invariant_tol, until)
         return found
 
-    def refine(self) -> None:
-        """Resolve the suspect window at ``t1``: the crossing, or the next window, or the end."""
-        scan = self.scan
-        nfev, n_roots, n_maxima = scan.nfev, scan.n_roots, scan.n_maxima
-        found = scan.resolve_next()
-        self.nfev += scan.nfev - nfev
-        self.n_roots += scan.n_roots - n_roots
-        self.n_maxima += scan.n_maxima - n_maxima
+    def check_steps(
+        self,
+        times: np.ndarray,
+        samples: np.ndarray,
+        solution: Callable[[int], Callable[[float], np.ndarray]],
+        *,
+        lazy: bool = False,
+    ) -> int | None:
+        """Check sampled stretches of the segment for the first crossing (`Propagator` rule 3).
+
+        Notes the check points of every stretch that starts with a trigger ``>= 0``, finds the
+        suspect windows (`suspect_windows`) and resolves them in time order up to the first
+        crossing, which ends the segment (``t1``, ``which``); the work goes into ``stats``.
+
+        Parameters
+        ----------
+        times : ndarray, shape (s, K + 1)
+            Sample instants of s consecutive stretches (solver steps, or one scan grid).
+        samples : ndarray, shape (m, s, K + 1)
+            The m triggers at `times`.
+        solution : callable
+            ``solution(k)`` is the state ``z(t)`` on stretch k, for the crossing search.
+        lazy : bool
+            Leave the suspect windows pending: the segment ends at the first one
+            (``needs_refine``) and `refine` resolves them when the agent reaches it.
+
+        Returns
+        -------
+        int or None
+            The stretch where the segment now ends, or None.
+        """
+        if times.shape[0] == 1:
+            candidates, starts_high = (0,), (samples[:, 0, 0].max() >= 0.0,)
+        else:
+            starts_high = samples[:, :, 0].max(axis=0) >= 0.0
+            # NOTE: rule 1 of `etcsim.engine.crossing` on every stretch at once in array
+            # operations; only those it does not clear, or that start with a trigger >= 0, go on.
+            candidates = np.flatnonzero(~clearly_quiet_stretches(samples) | starts_high)
+        for k in candidates:
+            values = samples[:, k]
+            if starts_high[k]:
+                self.checks.append((times[k], values))
+            windows = suspect_windows(values)
+            if not windows:
+                continue
+            scan = CrossingScan(self.triggers, times[k], windows, values, solution(k))
+            if lazy:
+                self.scan, self.t1 = scan, scan.next_start
+                return int(k)
+            found = scan.first_crossing(self.stats)
+            if found is not None:
+                self.t1, self.which = found
+                return int(k)
+        return None
+
+    def refine(self) -> SolverStats:
+        """Resolve the suspect window at ``t1``: the crossing, or the next window, or the end.
+
+        Returns what it cost, already added to ``stats``.
+        """
+        scan, spent = self.scan, SolverStats()
+        found = scan.resolve_next(spent)
+        self.stats += spent
         if found is not None:
             (self.t1, self.which), self.scan = found, None
         elif scan.next_start is not None:
             self.t1 = scan.next_start
         else:
             self.t1, self.scan = self.t_plan, None
+        return spent
 
 
 def _constant(t0: float, z0: np.ndarray) -> Segment:
@@ -129,58 +209,100 @@ def _constant(t0: float, z0: np.ndarray) -> Segment:
     return Segment(t0, t0, None, evaluate)
 
 
-def _at_checks(dense, times: np.ndarray, rk: bool) -> np.ndarray:
-    """The step interpolant at the check points ``times`` (the step's last four); `rk` for an
-    RK23/RK45 interpolant."""
-    if rk:
-        return dense.y_old[:, None] + dense.h * (dense.Q @ _CHECK_POWERS[dense.order])
-    return dense(times)
-
-
-def _trigger_values(triggers: Sequence[Trigger], t: np.ndarray, z: np.ndarray) -> np.ndarray:
+def trigger_values(triggers: Sequence[Trigger], t: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Every trigger function at the instants `t` (k,): shape (len(triggers), k)."""
     if len(triggers) == 1:
         return np.asarray(triggers[0].g(t, z), dtype=float)[None]
     return np.array([trig.g(t, z) for trig in triggers], dtype=float)
 
 
-def propagate_ode(
-    fun: Callable[[float, np.ndarray], np.ndarray],
-    t0: float,
-    z0: np.ndarray,
-    t_end: float,
+def sample_steps(
     triggers: Sequence[Trigger],
-    *,
-    rtol: float,
-    atol: float,
-    method: str = "RK45",
-    max_step: float = math.inf,
-) -> Segment:
-    """Integrate ``dz/dt = fun(t, z)`` from `t0` to the first trigger crossing or `t_end`.
+    t_old: float | np.ndarray,
+    t_new: float | np.ndarray,
+    g_start: np.ndarray,
+    states: Callable[[np.ndarray], np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every trigger at the `CHECKS` of consecutive solver steps, for `Segment.check_steps`.
 
     Parameters
     ----------
-    fun : callable
-        Right-hand side, ``fun(t, z) -> ndarray, shape (n,)``.
-    t0, t_end : float
-        Segment start and planned end, in seconds.
-    z0 : ndarray, shape (n,)
-        State at `t0`.
     triggers : sequence of Trigger
-        Exact triggers, located as upward crossings of zero.
-    rtol, atol : float
-        Solver tolerances; they bound the error of the located event times.
-    method : str
-        A `scipy.integrate` solver: RK45, RK23, DOP853, Radau, BDF or LSODA.
-    max_step : float
-        Longest solver step, in seconds.
+        The m exact triggers.
+    t_old, t_new : float or ndarray, shape (s, 1)
+        Start and end of each of s consecutive steps, in seconds; floats for one step.
+    g_start : ndarray, shape (m,)
+        The triggers at the start of the first step.
+    states : callable
+        ``states(t)``: the state at the instants ``t`` (4 s,), each step's interior and end
+        check points in step order, shape (n, 4 s).
+
+    Returns
+    -------
+    times : ndarray, shape (s, 5)
+        The check instants.
+    samples : ndarray, shape (m, s, 5)
+        The triggers there; a step's first sample is the previous step's last.
     """
-    if t_end <= t0:
-        return _constant(t0, z0)
-    # A non-finite right-hand side is reported as a SolverError below, not as floating-point
-    # warnings on stderr (one line per error, style C8).
-    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        return _propagate_ode(fun, t0, z0, t_end, triggers, rtol, atol, method, max_step)
+    # NOTE: floats for the one step of the scipy path, which samples every step: scalar
+    # arithmetic there saves a third of the numpy calls of this function.
+    times = np.atleast_2d(t_old + (t_new - t_old) * CHECKS)
+    times[:, -1:] = t_new
+    inner = times[:, 1:].reshape(-1)
+    m, s = len(triggers), times.shape[0]
+    samples = np.empty((m, s, CHECKS.size))
+    samples[:, :, 1:] = trigger_values(triggers, inner, states(inner)).reshape(m, s, -1)
+    samples[:, 0, 0] = g_start
+    if s > 1:
+        samples[:, 1:, 0] = samples[:, :-1, -1]
+    return times, samples
+
+
+class Propagator(ABC):
+    """Propagates the local state over one segment, to the first crossing of exact triggers.
+
+    The shape of scipy's ``OdeSolver``: `propagate` keeps the books and calls one hook,
+    ``_propagate_impl(seg, z0)``, which follows these rules:
+
+    1. It is called only for ``seg.t1 > seg.t0``, with ``seg.t1`` the planned end, ``seg.t_plan``
+       the same, ``seg.which`` None and ``seg.triggers`` the exact triggers.
+    2. It sets ``seg.evaluate``, the dense solution on ``[seg.t0, seg.t1]`` for the final
+       ``t1``.
+    3. It samples the triggers on its steps (`sample_steps`) or its scan grid and hands them to
+       `Segment.check_steps`, which alone notes check points, runs the crossing search, counts
+       its cost and ends the segment at the first crossing; it takes no step beyond that one.
+    4. It adds its own evaluations of the right-hand side or of the solution to
+       ``seg.stats.nfev``.
+    5. A failure of the solver is a `SolverError` naming the instant and the method.
+    """
+
+    def propagate(
+        self, t0: float, z0: np.ndarray, t_stop: float, triggers: Sequence[Trigger]
+    ) -> Segment:
+        """The segment from ``z(t0) = z0`` to the first crossing of `triggers` or `t_stop`.
+
+        Parameters
+        ----------
+        t0 : float
+            Segment start, in seconds.
+        z0 : ndarray, shape (n,)
+            State at `t0`.
+        t_stop : float
+            Planned end, in seconds; ``t_stop <= t0`` gives a constant segment of no length.
+        triggers : sequence of Trigger
+            Exact triggers, located as upward crossings of zero.
+        """
+        if t_stop <= t0:
+            seg = _constant(t0, z0)
+        else:
+            seg = Segment(t0, t_stop, None, None, triggers, t_plan=t_stop)
+            self._propagate_impl(seg, z0)
+        seg.stats.segments = 1
+        return seg
+
+    @abstractmethod
+    def _propagate_impl(self, seg: Segment, z0: np.ndarray) -> None:
+        """Fill `seg` from ``z(seg.t0) = z0`` (the rules of the class docstring)."""
 
 
 class _FiniteCheck:
@@ -210,66 +332,108 @@ _EXPLICIT = ("RK45", "RK23", "DOP853")
 _NON_FINITE = "non-finite right-hand side"
 
 
-def _propagate_ode(fun, t0, z0, t_end, triggers, rtol, atol, method, max_step) -> Segment:
-    # scipy.integrate loads with the first scipy-stepped segment (imports only where used).
-    from scipy import integrate
+class OdePropagator(Propagator):
+    """Segments of ``dz/dt = fun(t, z)`` stepped by a `scipy.integrate` solver.
 
-    rk = method in ("RK45", "RK23")
-    check = None if method in _EXPLICIT else _FiniteCheck(fun)
-    try:
-        solver = getattr(integrate, method)(
-            check or fun, t0, z0, t_end, rtol=rtol, atol=atol, max_step=max_step
-        )
-    except ValueError:
-        if check is None or check.t_bad is None:
-            raise
-        raise SolverError(check.t_bad, method, _NON_FINITE) from None
-    if check is None and not np.isfinite(solver.f).all():
-        raise SolverError(t0, method, _NON_FINITE)
-    times, interpolants = [t0], []
-    seg = Segment(t0, t_end, None, None, triggers)
-    if triggers:
-        samples = np.empty((len(triggers), _CHECKS.size))
-        samples[:, -1] = _trigger_values(triggers, np.array([t0]), z0[:, None])[:, 0]
-    while solver.status == "running":
+    Parameters
+    ----------
+    fun : callable
+        Right-hand side, ``fun(t, z) -> ndarray, shape (n,)``.
+    method : str
+        A `scipy.integrate` solver: RK45, RK23, DOP853, Radau, BDF or LSODA.
+    rtol, atol : float
+        Solver tolerances; they bound the error of the located event times.
+    max_step : float
+        Longest solver step, in seconds.
+    """
+
+    def __init__(
+        self,
+        fun: Callable[[float, np.ndarray], np.ndarray],
+        *,
+        method: str = "RK45",
+        rtol: float,
+        atol: float,
+        max_step: float = math.inf,
+    ) -> None:
+        self.fun, self.method = fun, method
+        self.rtol, self.atol, self.max_step = rtol, atol, max_step
+
+    def _propagate_impl(self, seg: Segment, z0: np.ndarray) -> None:
+        # A non-finite right-hand side is reported as a SolverError, not as floating-point
+        # warnings on stderr (one line per error, style C8).
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            self._step(seg, z0)
+
+    def _step(self, seg: Segment, z0: np.ndarray) -> None:
+        # scipy.integrate loads with the first scipy-stepped segment (imports only where used).
+        from scipy import integrate
+
+        fun, method, t0, triggers = self.fun, self.method, seg.t0, seg.triggers
+        check = None if method in _EXPLICIT else _FiniteCheck(fun)
         try:
-            message = solver.step()
+            solver = getattr(integrate, method)(
+                check or fun, t0, z0, seg.t1, rtol=self.rtol, atol=self.atol, max_step=self.max_step
+            )
         except ValueError:
             if check is None or check.t_bad is None:
                 raise
-            message = None
-        if check is not None and check.t_bad is not None:
-            raise SolverError(check.t_bad, method, _NON_FINITE)
-        if solver.status == "failed":
-            raise SolverError(solver.t, method, _failure(fun, solver, message))
-        dense = solver.dense_output()
-        interpolants.append(dense)
-        if not triggers:
+            raise SolverError(check.t_bad, method, _NON_FINITE) from None
+        if check is None and not np.isfinite(solver.f).all():
+            raise SolverError(t0, method, _NON_FINITE)
+        rk = method in ("RK45", "RK23")
+        times, interpolants = [t0], []
+        if triggers:
+            g_end = trigger_values(triggers, np.array([t0]), z0[:, None])[:, 0]
+        while solver.status == "running":
+            try:
+                message = solver.step()
+            except ValueError:
+                if check is None or check.t_bad is None:
+                    raise
+                message = None
+            if check is not None and check.t_bad is not None:
+                raise SolverError(check.t_bad, method, _NON_FINITE)
+            if solver.status == "failed":
+                raise SolverError(solver.t, method, _failure(fun, solver, message))
+            dense = solver.dense_output()
+            interpolants.append(dense)
+            if not triggers:
+                times.append(solver.t)
+                continue
+            step, samples = sample_steps(
+                triggers, solver.t_old, solver.t, g_end, lambda t, d=dense: _at_checks(d, t, rk)
+            )
+            if seg.check_steps(step, samples, lambda _, d=dense: d) is not None:
+                times.append(seg.t1)
+                break
+            g_end = samples[:, 0, -1]
             times.append(solver.t)
-            continue
-        t_old, t_new = solver.t_old, solver.t
-        step = t_old + (t_new - t_old) * _CHECKS
-        step[-1] = t_new
-        samples[:, 0] = samples[:, -1]
-        samples[:, 1:] = _trigger_values(triggers, step[1:], _at_checks(dense, step[1:], rk))
-        if samples[:, 0].max() >= 0.0:
-            seg.checks.append((step, samples.copy()))
-        windows = suspect_windows(samples)
-        found = None
-        if windows:
-            scan = CrossingScan(triggers, step, windows, samples, dense)
-            found = scan.first_crossing()
-            seg.nfev += scan.nfev
-            seg.n_roots += scan.n_roots
-            seg.n_maxima += scan.n_maxima
-        if found is not None:
-            (seg.t1, seg.which) = found
-            times.append(seg.t1)
-            break
-        times.append(t_new)
-    seg.evaluate = integrate.OdeSolution(times, interpolants)
-    seg.nfev += solver.nfev
-    return seg
+        seg.evaluate = integrate.OdeSolution(times, interpolants)
+        seg.stats.nfev += solver.nfev
+        _release_lsoda(solver)
+
+
+def _release_lsoda(solver) -> None:
+    """Free the work arrays of a finished LSODA solver.
+
+    NOTE: scipy 1.17's C LSODA keeps one reference to ``rwork`` and ``iwork`` per step, so the
+    arrays outlive the solver: two per segment, most of the memory of a long run of short
+    segments. The dense outputs hold copies, so the buffers can go.
+    """
+    integrator = getattr(getattr(solver, "_lsoda_solver", None), "_integrator", None)
+    for name in ("rwork", "iwork"):
+        work = getattr(integrator, name, None)
+        if isinstance(work, np.ndarray) and work.flags.owndata:
+            work.resize(0, refcheck=False)
+
+
+def _at_checks(dense, times: np.ndarray, rk: bool) -> np.ndarray:
+    """The step interpolant at the check points ``times`` (the step's last four); `rk` for an
+    RK23/RK45 interpolant."""
+    if rk:
+        return dense.y_old[:, None] + dense.h * (dense.Q @ CHECK_POWERS[dense.order])
+    return dense(times)
 
 
 def _failure(fun, solver, message: str | None) -> str:
@@ -281,7 +445,25 @@ def _failure(fun, solver, message: str | None) -> str:
     return f"{reason} (largest |z| = {np.abs(solver.y).max():.3g})"
 
 
-class LtiPropagator:
+def propagate_ode(
+    fun: Callable[[float, np.ndarray], np.ndarray],
+    t0: float,
+    z0: np.ndarray,
+    t_end: float,
+    triggers: Sequence[Trigger],
+    *,
+    rtol: float,
+    atol: float,
+    method: str = "RK45",
+    max_step: float = math.inf,
+) -> Segment:
+    """One segment of ``dz/dt = fun(t, z)`` from a fresh `OdePropagator` (its parameters and
+    those of `Propagator.propagate`), for scripts and tests that need no agent."""
+    propagator = OdePropagator(fun, method=method, rtol=rtol, atol=atol, max_step=max_step)
+    return propagator.propagate(t0, z0, t_end, triggers)
+
+
+class LtiPropagator(Propagator):
     """Exact propagation of dz/dt = M z + b with cached spectral data.
 
     Parameters
@@ -344,25 +526,53 @@ class LtiPropagator:
 
         return evaluate
 
-    def propagate(
-        self, t0: float, z0: np.ndarray, t_end: float, triggers: Sequence[Trigger]
-    ) -> Segment:
-        """Exact solution from `t0` to the earliest suspect window, or `t_end` if there is none."""
-        if t_end <= t0:
-            return _constant(t0, z0)
-        evaluate = self._evaluator(t0, z0.copy())
-        seg = Segment(t0, t_end, None, evaluate, triggers, t_plan=t_end)
+    def _propagate_impl(self, seg: Segment, z0: np.ndarray) -> None:
+        """The exact solution, the segment ending at the earliest suspect window if any."""
+        t0, t_end, triggers = seg.t0, seg.t1, seg.triggers
+        seg.evaluate = evaluate = self._evaluator(t0, z0.copy())
         if not triggers:
-            return seg
+            return
         n_grid = max(_MIN_WINDOWS, math.ceil((t_end - t0) / self.scan_step)) + 1
         grid = t0 + np.arange(n_grid) * ((t_end - t0) / (n_grid - 1))
         grid[-1] = t_end
-        values = _trigger_values(triggers, grid, evaluate(grid))
-        seg.nfev = n_grid
-        if values[:, 0].max() >= 0.0:
-            seg.checks.append((grid, values))
-        windows = suspect_windows(values)
-        if windows:
-            seg.scan = CrossingScan(triggers, grid, windows, values, evaluate)
-            seg.t1 = seg.scan.next_start
-        return seg
+        values = trigger_values(triggers, grid, evaluate(grid))
+        seg.stats.nfev += n_grid
+        seg.check_steps(grid[None], values[:, None], lambda _: evaluate, lazy=True)
+
+
+class SwitchedPropagator(Propagator):
+    """A behaviour's segments: exact while ``lti()`` gives dynamics, else `nonlinear`.
+
+    Behaviour rule 2 lets ``lti()`` change at any discontinuity (a cpf vehicle switches with
+    its nominal speed), so each segment asks it; the `LtiPropagator` of the current dynamics
+    is kept while the behaviour returns the same object.
+
+    Parameters
+    ----------
+    lti : callable
+        The behaviour's ``lti()``.
+    scan_step : float
+        The scan step of the exact segments (`LtiPropagator`).
+    nonlinear : Propagator
+        The propagator of the other segments.
+    """
+
+    def __init__(
+        self,
+        lti: Callable[[], LtiDynamics | None],
+        scan_step: float,
+        nonlinear: Propagator,
+    ) -> None:
+        self.lti, self.scan_step, self.nonlinear = lti, scan_step, nonlinear
+        self._dynamics: LtiDynamics | None = None
+        self._exact: LtiPropagator | None = None
+
+    def _propagate_impl(self, seg: Segment, z0: np.ndarray) -> None:
+        # The books are kept once, by this propagator's `propagate`.
+        dynamics = self.lti()
+        if dynamics is None:
+            self.nonlinear._propagate_impl(seg, z0)
+            return
+        if dynamics is not self._dynamics:
+            self._dynamics, self._exact = dynamics, LtiPropagator(dynamics, self.scan_step)
+        self._exact._propagate_impl(seg, z0)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import simpy
@@ -10,10 +10,14 @@ import simpy
 from etcsim.engine.agent import HybridAgent, Priority, Wake
 from etcsim.engine.behaviour import Behaviour, Outgoing
 from etcsim.engine.channel import Channel, ChannelSpec, Drop, Message
+from etcsim.engine.integrate import SolverStats
+from etcsim.engine.network import Medium
 from etcsim.engine.settings import SolverSpec
 from etcsim.engine.topology import Topology
 from etcsim.engine.trace import Trace
 from etcsim.errors import SchedulingError
+from etcsim.network.range_table import RangeTableLoss
+from etcsim.network.sizes import MessageSpec
 
 __all__ = ["SeedTree", "Simulation"]
 
@@ -25,7 +29,7 @@ class SeedTree:
     on how many others were drawn before it.
     """
 
-    CHANNEL, AGENT, TOPOLOGY, SENSOR = 0, 1, 2, 3
+    CHANNEL, AGENT, TOPOLOGY, SENSOR, MAC = 0, 1, 2, 3, 4
 
     def __init__(self, seed: int) -> None:
         self.seed = seed
@@ -45,6 +49,10 @@ class SeedTree:
         One stream per agent and sensor: adding a sensor never shifts another's noise.
         """
         return np.random.default_rng(self.sequence(self.SENSOR, agent, *key))
+
+    def mac_rng(self, agent: int) -> np.random.Generator:
+        """The generator of the random MAC draws of `agent` (0-based; spec 07 §5.1)."""
+        return np.random.default_rng(self.sequence(self.MAC, agent))
 
 
 class Simulation:
@@ -70,6 +78,9 @@ class Simulation:
         Scheduled topology changes.
     progress : callable, optional
         Called with the simulated time, about a hundred times per run.
+    messages : Mapping of str to MessageSpec, optional
+        The model's declared message kinds (spec 07 §2.1), which size the messages of a run
+        with ``channel.mac``; None: the model declares none.
     """
 
     def __init__(
@@ -83,6 +94,7 @@ class Simulation:
         output_dt: float,
         topology_events: Sequence[tuple[float, Topology]] = (),
         progress: Callable[[float], None] | None = None,
+        messages: Mapping[str, MessageSpec] | None = None,
     ) -> None:
         self.env = simpy.Environment()
         self.topology = topology
@@ -90,8 +102,10 @@ class Simulation:
         self.solver = solver
         self.t_end = float(t_end)
         self.output_dt = float(output_dt)
-        self.trace = Trace()
+        self.trace = Trace(network=channel.network)
         self.agents = {b.agent: HybridAgent(self, b) for b in behaviours}
+        # The shared medium of spec 07 where a MAC is set; None keeps today's channel.
+        self.medium = Medium(self, channel, messages or {}) if channel.network else None
         self._seq = dict.fromkeys(self.agents, 0)
         self._topology_events = sorted(topology_events, key=lambda ev: ev[0])
         self._progress = progress
@@ -99,6 +113,9 @@ class Simulation:
         self._needs_distance = any(
             getattr(m, "model", "") == "distance"
             for m in [channel.delay, *(ln.delay for ln in channel.links)]
+        ) or any(
+            isinstance(m, RangeTableLoss)
+            for m in [channel.loss, *(ln.loss for ln in channel.links)]
         )
 
     def delay_until(self, t: float, agent: int) -> float:
@@ -130,7 +147,12 @@ class Simulation:
         self._seq[src] += 1
         payload = np.array(out.payload, dtype=float)
         payload.flags.writeable = False
-        msg = Message(src, self._seq[src], float(t), out.kind, payload, out.size_bits)
+        medium = self.medium
+        size = out.size_bits if medium is None else medium.bits(src, out.kind, out.size_bits)
+        msg = Message(src, self._seq[src], float(t), out.kind, payload, size)
+        if medium is not None:
+            medium.enqueue(msg, receivers, out.to)  # the MAC sends it (spec 07 §6)
+            return msg
         self.trace.broadcast(msg)
         distances = [self._distance(src, int(dst), t) for dst in receivers]
         for outcome in self.channel.transmit(msg, receivers.tolist(), distances):
@@ -170,6 +192,8 @@ class Simulation:
         """Run to the horizon and return the trace."""
         for _, agent in sorted(self.agents.items()):
             agent.start()
+        if self.medium is not None:
+            self.medium.start()
         for agent in self.agents.values():
             self.env.process(agent.run())
         if self._topology_events:
@@ -179,4 +203,12 @@ class Simulation:
         end = Wake(self.env)
         end.fire(Priority.of(Priority.END, 0), self.t_end)
         self.env.run(until=end)
+        self.trace.counters.update(self.stats().as_dict())
         return self.trace
+
+    def stats(self) -> SolverStats:
+        """The solver statistics of every agent's segments, summed."""
+        total = SolverStats()
+        for agent in self.agents.values():
+            total += agent.stats
+        return total

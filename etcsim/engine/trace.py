@@ -3,6 +3,12 @@
 Nothing here knows about simpy. Agent ids are stored 1-based, as in scenario files and the
 thesis; ``peer`` is null where an event has none (a broadcast).
 
+With a MAC (spec 07 §6.2) the event log has four more nullable columns, and only then:
+``t_tx`` (on-air start of the transmission a row belongs to), ``bits`` (the message's size
+``B``), ``queue`` (the sender's queue length after the row) and ``t_rx_end`` (the end
+``b_j`` of the reception interval on ``deliver``, ``stale`` and ``drop`` rows, null for
+``range`` drops), and the sender-side kinds of `NETWORK_KINDS`.
+
 The estimates (behaviour rule 13) are kept in long form, one row per (t, agent, neighbour), in
 preallocated numpy chunks: their number is links times grid instants, so memory grows with the
 rows alone, with neither a Python object per row nor a NaN for every pair that is no link.
@@ -10,17 +16,22 @@ rows alone, with neither a Python object per row nor a NaN for every pair that i
 
 from __future__ import annotations
 
+from array import array
 from collections import defaultdict
 from collections.abc import Mapping
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 
 from etcsim.engine.channel import Delivery, Drop, Message
 
-__all__ = ["EVENT_KINDS", "Trace"]
+__all__ = ["EVENT_KINDS", "NETWORK_KINDS", "Trace"]
 
 EVENT_KINDS = ("broadcast", "deliver", "drop", "stale")
+
+NETWORK_KINDS = ("superseded", "overflow", "mac_drop", "backoff", "tx_start", "tx_end")
+"""The event kinds only a run with a MAC writes (spec 07 §6.2)."""
 
 _EVENT_SCHEMA = pa.schema(
     [
@@ -32,6 +43,16 @@ _EVENT_SCHEMA = pa.schema(
         ("t_sent", pa.float64()),
         ("msg_kind", pa.string()),
         ("reason", pa.string()),
+    ]
+)
+
+_NETWORK_SCHEMA = pa.schema(
+    [
+        *_EVENT_SCHEMA,
+        ("t_tx", pa.float64()),
+        ("bits", pa.int64()),
+        ("queue", pa.int32()),
+        ("t_rx_end", pa.float64()),
     ]
 )
 
@@ -124,44 +145,182 @@ class _EstimateRows:
         return pa.table(data)
 
 
-class Trace:
-    """Collects events, signal samples and estimates during a run, then hands out Arrow tables."""
+class _EventRows:
+    """The event log, one typed buffer per column: `array.array` for the numbers, codes into a
+    list of distinct values for the strings (the kinds repeat on every row).
+
+    A row costs its bytes, not a Python object per cell; a null is a 0 in a number buffer with
+    its bit cleared in the column's validity, or code -1 in a string column.
+    """
+
+    _CODES = {pa.float64(): "d", pa.int64(): "q", pa.int32(): "i"}
+
+    def __init__(self, schema: pa.Schema) -> None:
+        self.schema = schema
+        self.strings = {f.name for f in schema if pa.types.is_string(f.type)}
+        self.values = {
+            f.name: array("i" if f.name in self.strings else self._CODES[f.type]) for f in schema
+        }
+        self.valid = {f.name: bytearray() for f in schema if f.name not in self.strings}
+        self.distinct: dict[str, dict[str, int]] = {name: {} for name in self.strings}
+
+    def append(self, row: tuple) -> None:
+        """One row, its values in the schema's order (None for a null)."""
+        for name, value in zip(self.schema.names, row, strict=True):
+            if name in self.strings:
+                codes = self.distinct[name]
+                code = -1 if value is None else codes.setdefault(value, len(codes))
+                self.values[name].append(code)
+            else:
+                self.valid[name].append(value is not None)
+                self.values[name].append(0 if value is None else value)
+
+    def table(self) -> pa.Table:
+        columns = {}
+        for f in self.schema:
+            values = np.frombuffer(self.values[f.name], dtype=self.values[f.name].typecode)
+            if f.name in self.strings:
+                words = pa.array(list(self.distinct[f.name]), pa.string())
+                columns[f.name] = pc.take(words, pa.array(values, mask=values < 0))
+            else:
+                valid = np.frombuffer(self.valid[f.name], dtype=bool)
+                mask = None if valid.all() else ~valid
+                columns[f.name] = pa.array(values, f.type, mask=mask)
+        return pa.table(columns, schema=self.schema)
+
+
+class _SignalRows:
+    """One agent's signal samples, appended in blocks into preallocated (rows, columns) chunks.
+
+    A chunk holds the samples of one column layout, the signals' names and widths in the order
+    the behaviour returned them; a block of another layout opens a new chunk. Memory grows with
+    the rows alone, not with a dictionary of arrays per sampled segment (a segment of a few
+    samples, as between 0.1 s coordination messages, made those ten times the rows' size).
+    """
+
+    CHUNK = 1 << 12
 
     def __init__(self) -> None:
-        self._events: dict[str, list] = {name: [] for name in _EVENT_SCHEMA.names}
-        self._signals: dict[int, list[tuple[np.ndarray, dict[str, np.ndarray]]]] = defaultdict(list)
+        # (layout, times, values, rows used), layout = ((name, width or None), ...)
+        self.chunks: list[list] = []
+
+    def append(self, t: np.ndarray, columns: Mapping[str, np.ndarray]) -> None:
+        """The block of `columns` {name: (k,) or (k, d)} at times `t` (k,)."""
+        blocks = [np.asarray(v, dtype=float) for v in columns.values()]
+        layout = tuple(
+            (name, None if b.ndim == 1 else b.shape[1])
+            for name, b in zip(columns, blocks, strict=True)
+        )
+        width = sum(1 if w is None else w for _, w in layout)
+        k, done = len(t), 0
+        flat = np.empty((k, width))
+        col = 0
+        for b in blocks:
+            span = 1 if b.ndim == 1 else b.shape[1]
+            flat[:, col : col + span] = b.reshape(k, span)
+            col += span
+        while done < k:
+            last = self.chunks[-1] if self.chunks else None
+            if last is None or last[0] != layout or last[3] == len(last[1]):
+                last = [layout, np.empty(self.CHUNK), np.empty((self.CHUNK, width)), 0]
+                self.chunks.append(last)
+            used = last[3]
+            take = min(k - done, len(last[1]) - used)
+            last[1][used : used + take] = t[done : done + take]
+            last[2][used : used + take] = flat[done : done + take]
+            last[3] = used + take
+            done += take
+
+
+class Trace:
+    """Collects events, signal samples and estimates during a run, then hands out Arrow tables.
+
+    Parameters
+    ----------
+    network : bool
+        Whether the run has a MAC: the event log then has the columns of spec 07 §6.2.
+    """
+
+    def __init__(self, network: bool = False) -> None:
+        self.network = network
+        self._schema = _NETWORK_SCHEMA if network else _EVENT_SCHEMA
+        self._events = _EventRows(self._schema)
+        self._signals: dict[int, _SignalRows] = defaultdict(_SignalRows)
         self.counters: dict[str, int] = defaultdict(int)
         self.violations: list[tuple[float, int, str, float]] = []
         self._records: list[tuple[float, int, str, Mapping[str, float | np.ndarray]]] = []
         self._signals_table: pa.Table | None = None
         self._estimates = _EstimateRows()
 
-    def _event(self, t, kind, agent, peer, msg: Message, reason=None) -> None:
-        ev = self._events
-        ev["t"].append(float(t))
-        ev["kind"].append(kind)
-        ev["agent"].append(agent + 1)
-        ev["peer"].append(None if peer is None else peer + 1)
-        ev["seq"].append(msg.seq)
-        ev["t_sent"].append(msg.t_sent)
-        ev["msg_kind"].append(msg.kind)
-        ev["reason"].append(reason)
+    def _event(
+        self,
+        t,
+        kind,
+        agent,
+        peer,
+        msg: Message,
+        reason=None,
+        *,
+        t_tx=None,
+        bits=None,
+        queue=None,
+        t_rx_end=None,
+    ) -> None:
+        row = (
+            float(t),
+            kind,
+            agent + 1,
+            None if peer is None else peer + 1,
+            msg.seq,
+            msg.t_sent,
+            msg.kind,
+            reason,
+        )
+        self._events.append(row + (t_tx, bits, queue, t_rx_end) if self.network else row)
 
-    def broadcast(self, msg: Message) -> None:
-        """Log one broadcast, whatever the number of receivers."""
-        self._event(msg.t_sent, "broadcast", msg.src, None, msg)
+    def broadcast(self, msg: Message, queue: int | None = None) -> None:
+        """Log one broadcast, whatever the number of receivers; with a MAC it is the enqueue,
+        with the message's bits and the sender's queue length after it."""
+        bits = msg.size_bits if self.network else None
+        self._event(msg.t_sent, "broadcast", msg.src, None, msg, bits=bits, queue=queue)
 
     def deliver(self, delivery: Delivery) -> None:
         """Log the arrival of a message at one receiver."""
-        self._event(delivery.t_recv, "deliver", delivery.dst, delivery.msg.src, delivery.msg)
+        d = delivery
+        self._event(d.t_recv, "deliver", d.dst, d.msg.src, d.msg, t_tx=d.t_tx, t_rx_end=d.t_rx_end)
 
     def drop(self, drop: Drop) -> None:
-        """Log a message lost on one link, at its send time."""
-        self._event(drop.msg.t_sent, "drop", drop.dst, drop.msg.src, drop.msg, drop.reason)
+        """Log a message lost on one link: at its send time, or at the instant the medium
+        decided (`Drop.t_drop`)."""
+        d = drop
+        self._event(
+            d.t_drop, "drop", d.dst, d.msg.src, d.msg, d.reason, t_tx=d.t_tx, t_rx_end=d.t_rx_end
+        )
 
     def stale(self, delivery: Delivery) -> None:
         """Log a delivered message that the receiver policy discarded as stale."""
-        self._event(delivery.t_recv, "stale", delivery.dst, delivery.msg.src, delivery.msg, "stale")
+        d = delivery
+        self._event(
+            d.t_recv, "stale", d.dst, d.msg.src, d.msg, "stale", t_tx=d.t_tx, t_rx_end=d.t_rx_end
+        )
+
+    def sender(
+        self,
+        kind: str,
+        t: float,
+        msg: Message,
+        *,
+        reason: str | None = None,
+        t_tx: float | None = None,
+        queue: int | None = None,
+    ) -> None:
+        """Log a sender-side row of a run with a MAC (spec 07 §6.2): ``superseded``,
+        ``overflow``, ``mac_drop``, ``backoff``, ``tx_start`` or ``tx_end`` of `msg` at `t`.
+
+        ``bits`` is the message's size, except on ``backoff`` rows.
+        """
+        bits = None if kind == "backoff" else msg.size_bits
+        self._event(t, kind, msg.src, None, msg, reason, t_tx=t_tx, bits=bits, queue=queue)
 
     def violation(self, agent: int, t: float, trigger: str, excess: float) -> None:
         """Record a check point where an exact trigger exceeded its invariant tolerance."""
@@ -176,9 +335,8 @@ class Trace:
         if self._signals_table is not None:
             raise RuntimeError("signals sampled after their table was made")
         if len(t):
-            # Copies: a column is often a view of the whole sampled state, estimates included.
-            owned = {name: np.array(values, dtype=float) for name, values in columns.items()}
-            self._signals[agent].append((np.asarray(t, dtype=float), owned))
+            # Copied into the agent's chunks: a column is often a view of the whole state.
+            self._signals[agent].append(np.asarray(t, dtype=float), columns)
 
     def estimate(self, agent: int, t: np.ndarray, estimates: Mapping[int, np.ndarray]) -> None:
         """Record the estimates {neighbour: (k,) or (k, d)} `agent` holds at times `t` (k,)."""
@@ -187,7 +345,7 @@ class Trace:
 
     def events_table(self) -> pa.Table:
         """The event log, in the order events happened."""
-        return pa.table(self._events, schema=_EVENT_SCHEMA)
+        return self._events.table()
 
     def records_table(self) -> pa.Table:
         """Per-event records in the order they happened: t, agent, hook and the named values.
@@ -234,33 +392,33 @@ class Trace:
         names = dict.fromkeys(("t", "agent"))
         total = 0
         for agent in agents:
-            for t, columns in self._signals[agent]:
-                total += len(t)
-                for name, values in columns.items():
-                    names.update(dict.fromkeys(_column_names(name, np.shape(values))))
+            for layout, _, _, used in self._signals[agent].chunks:
+                total += used
+                for name, width in layout:
+                    names.update(dict.fromkeys(_layout_names(name, width)))
         data = {name: np.full(total, np.nan) for name in names}
         data["agent"] = np.empty(total, dtype=np.int32)
         offset = 0
         for agent in agents:
-            for t, columns in self._signals.pop(agent):
-                rows = slice(offset, offset + len(t))
-                data["t"][rows] = t
+            chunks = self._signals.pop(agent).chunks
+            while chunks:
+                layout, t, values, used = chunks.pop(0)
+                rows = slice(offset, offset + used)
+                data["t"][rows] = t[:used]
                 data["agent"][rows] = agent + 1
-                for name, values in columns.items():
-                    values = np.asarray(values, dtype=float)
-                    if values.ndim == 1:
-                        data[name][rows] = values
-                        continue
-                    for d, column in enumerate(_column_names(name, values.shape)):
-                        data[column][rows] = values[:, d]
-                offset += len(t)
+                col = 0
+                for name, width in layout:
+                    for column in _layout_names(name, width):
+                        data[column][rows] = values[:used, col]
+                        col += 1
+                offset += used
         order = np.lexsort((data["agent"], data["t"]))
         return pa.table({name: data.pop(name)[order] for name in names})
 
 
-def _column_names(name: str, shape: tuple[int, ...]) -> list[str]:
-    """Columns of a signal of `shape` (k,) or (k, d): `name`, or ``name_1 .. name_d``."""
-    return [name] if len(shape) == 1 else [f"{name}_{d + 1}" for d in range(shape[1])]
+def _layout_names(name: str, width: int | None) -> list[str]:
+    """Columns of a signal of `width` None (a scalar) or d: `name`, or ``name_1 .. name_d``."""
+    return [name] if width is None else [f"{name}_{d + 1}" for d in range(width)]
 
 
 def _flatten(name: str, value) -> list[tuple[str, float]]:

@@ -14,7 +14,6 @@ words the refusal. The two reference profiles of spec 07 §3.3 are in `PROFILES`
 
 from __future__ import annotations
 
-import math
 from types import MappingProxyType
 
 from etcsim.config import config, param
@@ -49,14 +48,19 @@ class FrameSpec:
 class PhySpec:
     """The modem (spec 07 §3): bit rate, preamble, frames, range, decoding, acoustics, capture.
 
-    ``bit_rate`` is required with a MAC (`check_phy`); the others have defaults.
+    ``bit_rate`` is required with a MAC (`check_phy`); the others have defaults. ``range_max``
+    is None for an unlimited range (the scenario loader refuses non-finite numbers, so
+    "infinite" is spelt ``null``).
     """
 
     bit_rate: float | None = param(None, doc="bit rate R, in bit/s (required with a MAC)", gt=0.0)
     preamble: float = param(0.0, doc="preamble (acquisition) time per packet, in s", ge=0.0)
     frame: FrameSpec = param(default_factory=FrameSpec, doc="framing and padding")
-    range_max: float = param(
-        math.inf, doc="largest sender-receiver distance that hears a transmission, in m", gt=0.0
+    range_max: float | None = param(
+        None,
+        doc="largest sender-receiver distance that hears a transmission, in m (none: "
+        "unlimited, every node hears every transmission)",
+        gt=0.0,
     )
     decode_time: float = param(0.0, doc="time from a reception's end to its delivery, in s", ge=0.0)
     acoustic: AcousticSpec | None = param(

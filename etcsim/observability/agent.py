@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from etcsim.engine.behaviour import LtiDynamics, Reset, TickGrid
+from etcsim.engine.behaviour import LtiDynamics, PassiveDefaults, Reset, TickGrid
 from etcsim.errors import FilterDivergence
 from etcsim.estimation.gaussian import Estimate
 from etcsim.estimation.kalman import KalmanFilter, Update
@@ -66,7 +66,7 @@ class _Books:
         self.estimate = update.estimate
 
 
-class _RangingAgent:
+class _RangingAgent(PassiveDefaults):
     """Sampling every `period` from t = 0 and the books of both filters; no continuous state."""
 
     triggers = ()
@@ -103,10 +103,6 @@ class _RangingAgent:
     def on_message(self, t, z, msg) -> Reset:
         """No messages are addressed to a ranging agent."""
         raise AssertionError(f"ranging agent {self.agent + 1} received a message at t={t}")
-
-    def position(self, z) -> None:
-        """The agent sends nothing, so no distance-dependent channel needs its position."""
-        return None
 
     def report(self) -> dict:
         """Per filter: applied, late (dropped) and degenerate updates, max |innovation|."""

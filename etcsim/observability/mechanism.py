@@ -20,6 +20,7 @@ KF-LTV's squared-range pseudo-measurement), ``updates`` (samples applied by both
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -29,6 +30,8 @@ from etcsim.engine.topology import Topology
 from etcsim.estimation.covariances import Covariance, check_covariance, covariance_matrix
 from etcsim.estimation.motion import state_dim
 from etcsim.estimation.trajectories import TrajectorySpec
+from etcsim.mechanisms import RunTables
+from etcsim.network import MessageSpec
 from etcsim.observability.agent import FILTERS, NavigationVehicle, TargetTracker
 from etcsim.observability.filters import NavEKF, NavLTVKF, RangeEKF, RangeLTVKF
 from etcsim.observability.regressors import ltv_model, model_degree
@@ -156,7 +159,7 @@ def observability(scenario):
 
 
 class _Ranging:
-    """The ``ranging`` mechanism (see `etcsim.models`)."""
+    """The ``ranging`` mechanism (see `etcsim.mechanisms`)."""
 
     Params = RangingParams
     error_metric = "pos_err_tail_mean_ekf"
@@ -219,6 +222,10 @@ class _Ranging:
         """No: the agent sends no messages, so no channel needs positions."""
         return False
 
+    def messages(self, scenario) -> dict[str, MessageSpec]:
+        """None: a ranging agent sends no messages (spec 07 §2.2)."""
+        return {}
+
     def tick_periods(self, scenario) -> dict[str, float]:
         """The sampling grid."""
         return {"ranging.period": scenario.params.period}
@@ -263,8 +270,9 @@ class _Ranging:
         )
         return [vehicle]
 
-    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
+    def metrics(self, scenario, run: RunTables) -> dict:
         """Tail errors, prior errors, innovations, counts and the observability verdict."""
+        records, reports = run.records, run.reports
         p = scenario.params
         hooks = records.column("hook").to_numpy(zero_copy_only=False)
         t = records.column("t").to_numpy()
@@ -302,8 +310,9 @@ class _Ranging:
         del report["W_raw"]
         return report
 
-    def figures(self, scenario, topology, events, signals, records, folder):
+    def figures(self, scenario, run: RunTables, folder: Path, companions=None) -> list[Path]:
         """Figs. 4.5-4.6 (target) or 4.7-4.8 (navigation)."""
+        signals = run.signals
         from etcsim.observability import figures
 
         return figures.draw(scenario, signals, folder)

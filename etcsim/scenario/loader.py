@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from etcsim.engine.network import network_problems
 from etcsim.engine.settings import MAX_SCAN_WINDOWS
 from etcsim.engine.simulation import SeedTree
 from etcsim.engine.topology import Topology
-from etcsim.errors import ScenarioError
+from etcsim.errors import ScenarioError, ScenarioWarning
 from etcsim.scenario.schema import Scenario
 from etcsim.scenario.typed import build, to_data
 
@@ -205,16 +207,18 @@ def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
 
 def parse_scenario(data: dict, file: str) -> Scenario:
     """Validate raw data into a `Scenario`, including the model's own section."""
-    from etcsim.models import MODELS, model_entries, section_of
+    from etcsim.mechanisms import MECHANISMS, mechanism_entries, section_of
 
     data = dict(data)
     model = data.get("model")
-    if not isinstance(model, str) or model not in MODELS:
+    if not isinstance(model, str) or model not in MECHANISMS:
         found = "nothing" if model is None else repr(model)
-        broken = [e.error for e in model_entries() if e.error and e.name == model]
+        broken = [e.error for e in mechanism_entries() if e.error and e.name == model]
         found += f" ({broken[0]})" if broken else ""
-        raise ScenarioError(file, "model", f"expected one of {', '.join(MODELS)}, found {found}")
-    mechanism = MODELS[model]
+        raise ScenarioError(
+            file, "model", f"expected one of {', '.join(MECHANISMS)}, found {found}"
+        )
+    mechanism = MECHANISMS[model]
     key = section_of(model)
     section = data.pop(key, None)
     scenario = build(Scenario, data, file)
@@ -228,6 +232,7 @@ def parse_scenario(data: dict, file: str) -> Scenario:
         *_links_check(scenario, graphs),
         *_positions_check(scenario, mechanism),
         *_tick_check(scenario, mechanism),
+        *_network_check(scenario, mechanism, graphs, file),
     ]
     for key, message in [*found, *mechanism.check(scenario)]:
         raise ScenarioError(file, key, message)
@@ -364,6 +369,34 @@ def _size_check(scenario: Scenario, n: int) -> list[tuple[str, str]]:
     return []
 
 
+def _network_check(
+    scenario: Scenario, mechanism, graphs: list[tuple[str, Topology]], file: str
+) -> list[tuple[str, str]]:
+    """The network rules of spec 07 §13 (`etcsim.engine.network.network_problems`); with
+    ``channel.mac.on_violation: warn`` a violation is a `ScenarioWarning` instead."""
+    channel = scenario.channel
+    declared = mechanism.messages(scenario) if hasattr(mechanism, "messages") else {}
+    senders: set[int] = set()
+    if channel.network:
+        if declared and all(spec.senders is not None for spec in declared.values()):
+            senders = {s for spec in declared.values() for s in spec.senders}
+        else:
+            senders = {i for _, tp in graphs for i in range(tp.n) if len(tp.out_neighbours(i))}
+    errors, violations = network_problems(
+        channel,
+        graphs[0][1].n,
+        senders,
+        declared,
+        mechanism.has_positions(scenario),
+        scenario.model,
+    )
+    if getattr(channel.mac, "on_violation", "error") == "warn":
+        for key, message in violations:
+            warnings.warn(ScenarioWarning(file, key, message), stacklevel=2)
+        return errors
+    return errors + violations
+
+
 def _positions_check(scenario: Scenario, mechanism) -> list[tuple[str, str]]:
     """A ``distance`` delay model needs agents that report positions."""
     if mechanism.has_positions(scenario):
@@ -404,7 +437,7 @@ def load_scenario(
 
 def dump_scenario(scenario: Scenario) -> str:
     """The fully resolved scenario as YAML; loading it gives back an equal scenario."""
-    from etcsim.models import section_of
+    from etcsim.mechanisms import section_of
 
     data = to_data(scenario)
     data[section_of(scenario.model)] = to_data(scenario.params)

@@ -76,7 +76,7 @@ def _escape(text: str) -> str:
 
 def reference_markdown() -> str:
     """The whole reference: common keys, then one table per model section."""
-    from etcsim.models import BUILTIN_MODELS as MODELS
+    from etcsim.mechanisms import BUILTIN_MECHANISMS
 
     def table(rows) -> str:
         lines = ["| key | default | meaning |", "|---|---|---|"]
@@ -85,10 +85,10 @@ def reference_markdown() -> str:
 
     parts = [table(reference_rows())]
     sections: dict[str, list[str]] = {}
-    for name, mechanism in MODELS.items():
+    for name, mechanism in BUILTIN_MECHANISMS.items():
         sections.setdefault(getattr(mechanism, "section", name), []).append(name)
     for section, models in sections.items():
-        rows = reference_rows(MODELS[models[0]].Params, f"{section}.")
+        rows = reference_rows(BUILTIN_MECHANISMS[models[0]].Params, f"{section}.")
         names = ", ".join(f"`{m}`" for m in models)
         parts.append(f"Section `{section}:` (model {names})\n\n" + table(rows))
     return "\n\n".join(parts) + "\n"

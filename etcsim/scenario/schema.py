@@ -32,6 +32,24 @@ class OutputSpec:
         "refused at validation",
         gt=0.0,
     )
+    network_window: tuple[float, float] | None = param(
+        None,
+        doc="window [t0, t1] of figures/network_timeline.png, in s (none: three TDMA cycles "
+        "or 60 s from 0, within the horizon)",
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        """Cross-field checks: a network window ``0 <= t0 < t1``."""
+        if self.network_window is not None:
+            t0, t1 = self.network_window
+            if not 0.0 <= t0 < t1:
+                return [("network_window", f"expected 0 <= t0 < t1, found [{t0:g}, {t1:g}]")]
+        return []
+
+    def omitted_fields(self) -> tuple[str, ...]:
+        """``network_window`` while it is unset: a run without a network resolves to the text
+        it had before the network layer (spec 07 §1.4)."""
+        return ("network_window",) if self.network_window is None else ()
 
 
 @config

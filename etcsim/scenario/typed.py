@@ -272,13 +272,17 @@ def build(cls: type, data: Any, file: str, path: str = "") -> Any:
 def to_data(obj: Any) -> Any:
     """Plain YAML-ready data from a configuration object (tuples become lists).
 
-    Fields not read from YAML (``internal`` metadata) are left out.
+    Fields not read from YAML (``internal`` metadata) are left out, and so are those a class
+    names in its optional ``omitted_fields()`` (keys that say nothing in this object, such as
+    the network keys of a channel without a MAC; reading the data back gives them their
+    defaults, so the object round-trips).
     """
     if dataclasses.is_dataclass(obj):
+        omitted = obj.omitted_fields() if hasattr(obj, "omitted_fields") else ()
         return {
             f.name: to_data(getattr(obj, f.name))
             for f in dataclasses.fields(obj)
-            if not f.metadata.get("internal")
+            if not f.metadata.get("internal") and f.name not in omitted
         }
     if isinstance(obj, tuple | list):
         return [to_data(v) for v in obj]

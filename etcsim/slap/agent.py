@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from etcsim.engine.behaviour import LtiDynamics, Outgoing, Reset, TickGrid
+from etcsim.engine.behaviour import LtiDynamics, Outgoing, PassiveDefaults, Reset, TickGrid
 from etcsim.estimation.fim import fim_step_linear, omega
 from etcsim.estimation.gaussian import Estimate
 from etcsim.estimation.gaussian_sum import GaussianSumFilter, Mixture
@@ -73,7 +73,7 @@ def _step_of(t: float, period: float) -> int:
     return int(math.floor(t / period + 1e-9))
 
 
-class SlapTracker:
+class SlapTracker(PassiveDefaults):
     """One tracker (spec 05 §2.1, §5.8); see the module docstring.
 
     Parameters
@@ -98,10 +98,6 @@ class SlapTracker:
         self.m = np.zeros(2)
         self._plan, self._plan_step = None, -1
         self.counts = {"late_commands": 0}
-
-    def lti(self) -> None:
-        """The unicycle is nonlinear."""
-        return None
 
     def derivative(self, t, z):
         """(5.1)-(5.3) under the held acceleration."""

@@ -24,6 +24,7 @@ S7), ``mpc_solves``, ``mpc_failures``, ``mpc_solve_ms_median``, ``mpc_solve_ms_p
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -43,8 +44,10 @@ from etcsim.estimation.gaussian import Estimate
 from etcsim.estimation.gaussian_sum import GaussianSumFilter
 from etcsim.estimation.range_array import RangeArrayEKF
 from etcsim.estimation.ranges import slant_range
+from etcsim.mechanisms import RunTables
+from etcsim.network import MessageSpec
 from etcsim.slap.agent import FusionCentre, Pursuit, SlapTracker
-from etcsim.slap.mpc import MpcSpec, SlapMpc, check_floor
+from etcsim.slap.mpc import SlapMpc, SlapMpcSpec, check_floor
 from etcsim.slap.targets import DriftingTarget
 from etcsim.slap.tracker import TrackerLimits
 
@@ -135,7 +138,7 @@ class EkfSpec:
 
 
 @config
-class ReportSpec:
+class SlapReportSpec:
     """The metrics' windows (spec 05 §7.2)."""
 
     tail_start: float = param(200.0, doc="start of the tail window, s", ge=0.0)
@@ -161,12 +164,12 @@ class SlapParams:
     centre: tuple[float, float] = param((0.0, 0.0), doc="the fusion centre's position, m")
     kappa: float = param(1.0, doc="scale of the ellipse size lambda (spec 05 A5)", gt=0.0, le=1.0e6)
     limits: TrackerLimits = param(default_factory=TrackerLimits, doc="tracker bounds (5.5)")
-    mpc: MpcSpec = param(default_factory=MpcSpec, doc="the OCP (Definition 5.1)")
+    mpc: SlapMpcSpec = param(default_factory=SlapMpcSpec, doc="the OCP (Definition 5.1)")
     ekf: EkfSpec = param(default_factory=EkfSpec, doc="the EKF (spec 05 §5.2)")
     field: FieldSpec = param(default_factory=FieldSpec, doc="the targets' velocity field")
     trackers: tuple[TrackerSpec, ...] = param(doc="the trackers")
     targets: tuple[TargetSpec, ...] = param(doc="the targets")
-    report: ReportSpec = param(default_factory=ReportSpec, doc="metric windows")
+    report: SlapReportSpec = param(default_factory=SlapReportSpec, doc="metric windows")
 
     def check(self) -> list[tuple[str, str]]:
         """Bounds, a tracker and a target at least, coordinates within `FAR`, priors, the
@@ -234,7 +237,7 @@ class SlapParams:
 
 
 class _Slap:
-    """The ``slap`` mechanism (see `etcsim.models`)."""
+    """The ``slap`` mechanism (see `etcsim.mechanisms`)."""
 
     Params = SlapParams
     error_metric = "pos_err_mean_tail"
@@ -250,7 +253,8 @@ class _Slap:
         topo = Topology.from_spec(scenario.graph)
         n = len(p.trackers)
         if topo.n != n + 1:
-            return [("graph", f"expected {n + 1} agents ({n} trackers and the fusion centre)")]
+            trackers = f"{n} tracker{'s' if n > 1 else ''}"
+            return [("graph", f"expected {n + 1} agents ({trackers} and the fusion centre)")]
         star = np.zeros((n + 1, n + 1))
         star[n, :n] = star[:n, n] = 1.0
         if not np.array_equal(topo.adjacency > 0, star > 0):
@@ -285,6 +289,17 @@ class _Slap:
     def tick_periods(self, scenario) -> dict[str, float]:
         """The sampling grid."""
         return {"slap.period": scenario.params.period}
+
+    def messages(self, scenario) -> dict[str, MessageSpec]:
+        """``report`` from each tracker (its state and M ranges, the step from the stamp) and
+        ``command`` from the fusion centre to each tracker (the step k and a plan of N steps),
+        both every T_s (spec 07 §2.2)."""
+        p = scenario.params
+        n = len(p.trackers)
+        return {
+            "report": MessageSpec(5 + len(p.targets), senders=tuple(range(n)), period=p.period),
+            "command": MessageSpec(1 + 2 * p.mpc.steps, senders=(n,), keys=n, period=p.period),
+        }
 
     def behaviours(self, scenario, topology, topologies, seeds):
         """The trackers, then the fusion centre with its EKF and its OCP built here."""
@@ -330,8 +345,9 @@ class _Slap:
         )
         return [*trackers, centre]
 
-    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
+    def metrics(self, scenario, run: RunTables) -> dict:
         """The metrics of the module docstring."""
+        events, signals, records, reports = run.events, run.signals, run.records, run.reports
         p = scenario.params
         n = len(p.trackers)
         steps = _centre_steps(records, n)
@@ -382,8 +398,9 @@ class _Slap:
             )
         return out
 
-    def figures(self, scenario, topology, events, signals, records, folder):
+    def figures(self, scenario, run: RunTables, folder: Path, companions=None) -> list[Path]:
         """Figs. 5.10-5.13."""
+        topology, signals, records = run.topology, run.signals, run.records
         from etcsim.slap import figures
 
         return figures.draw(scenario, topology, signals, records, folder)
@@ -395,7 +412,7 @@ def _steps(scenario) -> int:
 
 
 def _work_check(scenario) -> list[tuple[str, str]]:
-    """The OCP's work over the run within ``slap.mpc.max_work`` (`MpcSpec.work`)."""
+    """The OCP's work over the run within ``slap.mpc.max_work`` (`SlapMpcSpec.work`)."""
     p = scenario.params
     solves, n = _steps(scenario) + 1, len(p.trackers)
     work = p.mpc.work(n, solves)

@@ -30,21 +30,20 @@ import numpy as np
 
 from etcsim.config import config, param
 from etcsim.interrupts import call_interruptibly
+from etcsim.ocp import ipopt_succeeded
 from etcsim.slap.tracker import TrackerLimits, rk4
 
 __all__ = [
     "MAX_STEPS",
     "MAX_SUBSTEPS",
     "MAX_WEIGHT",
-    "MpcSolution",
-    "MpcSpec",
+    "SlapMpcSolution",
+    "SlapMpcSpec",
     "SlapMpc",
     "check_floor",
     "logdet",
     "relaxed_barrier",
 ]
-
-_ACCEPTED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 MAX_STEPS = 10_000
 """Largest horizon N, a plain sanity bound; ``max_work`` refuses far smaller ones per run."""
@@ -55,7 +54,7 @@ MAX_WEIGHT = 1.0e12
 
 
 @config
-class MpcSpec:
+class SlapMpcSpec:
     """Section ``slap.mpc``: the OCP (5.57) and its transcription (spec 05 §5.4-5.6)."""
 
     steps: int = param(6, doc="horizon N, in samples of T_s", ge=1, le=MAX_STEPS)
@@ -116,13 +115,13 @@ class MpcSpec:
         return solves * starts * self.variables(n_trackers) ** 2
 
 
-def check_floor(spec: MpcSpec, limits: TrackerLimits) -> list[tuple[str, str]]:
+def check_floor(spec: SlapMpcSpec, limits: TrackerLimits) -> list[tuple[str, str]]:
     """``spec.min_speed`` at most ``limits.v_max``: a higher floor leaves no feasible speed
     once a_v_max can reach it, and IPOPT refuses bounds that cross.
 
     Parameters
     ----------
-    spec : MpcSpec
+    spec : SlapMpcSpec
         The OCP, with its speed floor ``min_speed``.
     limits : TrackerLimits
         The trackers' boxes, with ``v_max``.
@@ -144,7 +143,7 @@ def check_floor(spec: MpcSpec, limits: TrackerLimits) -> list[tuple[str, str]]:
 
 
 @dataclass(frozen=True)
-class MpcSolution:
+class SlapMpcSolution:
     """The best plan of one OCP solve (all starts together).
 
     Parameters
@@ -249,7 +248,7 @@ class SlapMpc:
 
     Parameters
     ----------
-    spec : MpcSpec
+    spec : SlapMpcSpec
         Horizon, weights and solver options.
     limits : TrackerLimits
         Boxes on v, r, a_v and a_r, shared by every tracker.
@@ -267,7 +266,7 @@ class SlapMpc:
 
     def __init__(
         self,
-        spec: MpcSpec,
+        spec: SlapMpcSpec,
         limits: TrackerLimits,
         *,
         Ts: float,
@@ -476,7 +475,7 @@ class SlapMpc:
 
     def solve(
         self, trackers, means, information, lambdas, velocities=None, guesses=None
-    ) -> MpcSolution:
+    ) -> SlapMpcSolution:
         """Solve the OCP at t_k from every initial guess and keep the best successful solve.
 
         Parameters
@@ -497,7 +496,7 @@ class SlapMpc:
 
         Returns
         -------
-        MpcSolution
+        SlapMpcSolution
             With ``success=False`` and ``plans=None`` when every start failed; the next solve
             then starts from the previous plan shifted once more.
         """
@@ -526,7 +525,7 @@ class SlapMpc:
             )
             stats = self._solver.stats()
             iterations += int(stats.get("iter_count", 0))
-            if stats["return_status"] not in _ACCEPTED:
+            if not ipopt_succeeded(stats):
                 continue
             n_ok += 1
             objective = float(sol["f"])
@@ -536,7 +535,7 @@ class SlapMpc:
             # The caller applies the next element of the previous plan: keep it aligned.
             self._previous = self._shifted()
             ms = 1e3 * (time.perf_counter() - begin)
-            return MpcSolution(None, False, math.nan, 0, ms, iterations)
+            return SlapMpcSolution(None, False, math.nan, 0, ms, iterations)
         plans = self._plans(best[1])
         self._previous = plans
         ms = 1e3 * (time.perf_counter() - begin)
@@ -545,7 +544,7 @@ class SlapMpc:
             plan = plan.copy()
             plan.setflags(write=False)
             frozen.append(plan)
-        return MpcSolution(tuple(frozen), True, best[0], n_ok, ms, iterations)
+        return SlapMpcSolution(tuple(frozen), True, best[0], n_ok, ms, iterations)
 
     def cost(self, plans, trackers, means, information, lambdas, velocities=None) -> float:
         """J (5.57) of given plans, states rolled out through g_d (the OCP's own expressions).

@@ -15,6 +15,7 @@ import math
 import casadi as ca
 import numpy as np
 
+from etcsim import ocp
 from etcsim.config import config, param
 
 __all__ = ["TrackerLimits", "propagate", "rhs", "rk4"]
@@ -45,7 +46,8 @@ def rhs(z, m):
 
 
 def rk4(z, m, dt, substeps: int = 4):
-    """g_d (5.4): classical RK4 over `dt` in `substeps` equal steps with m held (spec A2).
+    """g_d (5.4): classical RK4 (`etcsim.ocp.rk4`) over `dt` in `substeps` equal steps with m
+    held (spec A2).
 
     Parameters
     ----------
@@ -62,18 +64,9 @@ def rk4(z, m, dt, substeps: int = 4):
     -------
     ndarray, shape (5,), or casadi column: the state after `dt`.
     """
-    if substeps < 1:
-        raise ValueError(f"`substeps` must be at least 1, found {substeps}")
     if not _casadi(z, m):
         z, m = np.asarray(z, dtype=float), np.asarray(m, dtype=float)
-    h = dt / substeps
-    for _ in range(substeps):
-        k1 = rhs(z, m)
-        k2 = rhs(z + (h / 2) * k1, m)
-        k3 = rhs(z + (h / 2) * k2, m)
-        k4 = rhs(z + h * k3, m)
-        z = z + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
-    return z
+    return ocp.rk4(lambda t, state: rhs(state, m), 0.0, z, dt, substeps)
 
 
 def propagate(z, m, dt: float, max_step: float = 0.1) -> np.ndarray:

@@ -37,6 +37,8 @@ def draw_sweep(out: Path, x: str | None = None, y: str | None = None, by: str | 
 
     Parameters
     ----------
+    out : Path
+        The sweep folder (``summary.parquet``, ``sweep.json``).
     x, y : str, optional
         Columns of ``summary.parquet`` for the axes; default the model's ``error_metric`` and
         its ``message_metric`` (total broadcasts unless the model names another column).

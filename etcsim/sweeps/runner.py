@@ -29,6 +29,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from etcsim.errors import ScenarioError
+from etcsim.network.summary import sweep_columns
 from etcsim.sweeps.grid import SweepPoint
 
 __all__ = ["SweepResult", "computed_by", "executor", "run_point", "run_sweep", "summary_table"]
@@ -241,7 +242,8 @@ def _cell(value):
 
 
 def summary_table(points: Sequence[SweepPoint], summaries: Sequence[dict]) -> pa.Table:
-    """One row per point: id, swept values, seed, totals and every metric."""
+    """One row per point: id, swept values, seed, totals and every metric; with a MAC also the
+    network totals as ``net_<key>`` and ``net_delay_bound`` (spec 07 §10.1)."""
     rows = []
     for point, summary in zip(points, summaries, strict=True):
         row = {"point": point.id}
@@ -249,6 +251,8 @@ def summary_table(points: Sequence[SweepPoint], summaries: Sequence[dict]) -> pa
         row["seed"] = point.seed
         row.update(summary["totals"])
         row.update({k: _cell(v) for k, v in summary["metrics"].items()})
+        if "network" in summary:  # a run with a MAC (spec 07 §10.1)
+            row.update(sweep_columns(summary["network"]))
         rows.append(row)
     names = list(dict.fromkeys(name for row in rows for name in row))
     return pa.table({name: pa.array([row.get(name) for row in rows]) for name in names})

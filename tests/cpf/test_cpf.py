@@ -7,7 +7,7 @@ import pytest
 from etcsim.analysis.metrics import scalar_matrix
 from etcsim.cpf.coordination import DesiredSpeed
 from etcsim.cpf.model import lyapunov_law, lyapunov_rate, lyapunov_rate_under_law, path_error
-from etcsim.cpf.mpc import MpcSpec, PathFollowerMpc
+from etcsim.cpf.mpc import PathFollowerMpc, PathFollowerMpcSpec
 from etcsim.cpf.paths import LinePaths, build_paths
 from etcsim.runner import simulate
 from tests.conftest import broadcasts, scenario
@@ -59,7 +59,7 @@ def test_mpc_output_respects_bounds_and_contraction(rng):
     """C12 on random states: the first control is in U_pf and satisfies (3.42h) to 1e-6."""
     path = build_paths(LinePaths(a=50.0, c=(0.0,), d=(0.0,)))[0]
     mpc = PathFollowerMpc(
-        path, 0.2, MpcSpec(), 0.2, (0.3, 0.06, 0.09), CONSTANT, 0.008, 1.0, [1.0]
+        path, 0.2, PathFollowerMpcSpec(), 0.2, (0.3, 0.06, 0.09), CONSTANT, 0.008, 1.0, [1.0]
     ).build()
     for _ in range(10):
         ex, ey = rng.normal(0, 10, 2)
@@ -77,7 +77,15 @@ def test_ipopt_failure_falls_back_to_the_lyapunov_law():
     """An IPOPT failure (here: one iteration allowed) applies u_n and is counted."""
     path = build_paths(LinePaths(a=50.0, c=(0.0,), d=(0.0,)))[0]
     mpc = PathFollowerMpc(
-        path, 0.2, MpcSpec(max_iter=1), 0.2, (0.3, 0.06, 0.09), CONSTANT, 0.008, 1.0, [1.0]
+        path,
+        0.2,
+        PathFollowerMpcSpec(max_iter=1),
+        0.2,
+        (0.3, 0.06, 0.09),
+        CONSTANT,
+        0.008,
+        1.0,
+        [1.0],
     ).build()
     ex, ey, epsi = path_error(-5.0, -23.0, 1.57, *path.at(0.0)[:2], path.at(0.0)[4])
     fallback = lyapunov_law(ex, ey, epsi, 50.0, 0.0, 1.0, 0.3, 0.06, 0.09)

@@ -3,7 +3,7 @@
 import pytest
 
 from etcsim.errors import ScenarioError
-from etcsim.models import MODELS
+from etcsim.mechanisms import MECHANISMS
 from tests.conftest import scenario
 
 K_C = "(3.24) k_c <= c_u / g_max (vehicle {})"
@@ -12,7 +12,7 @@ K_C = "(3.24) k_c <= c_u / g_max (vehicle {})"
 def test_info_marks_the_violated_conditions():
     """With on_violation=warn a scenario breaking (3.24) loads, and info names what fails."""
     bad = scenario("cpf_delay", "cpf.coordination.k_c=0.02", "cpf.checks.on_violation=warn")
-    report = MODELS["cpf"].info(bad)
+    report = MECHANISMS["cpf"].info(bad)
     assert {name for name, row in report.items() if not row["holds"]} == {
         K_C.format(i) for i in range(1, 6)
     }
@@ -23,7 +23,7 @@ def test_info_marks_the_violated_conditions():
 def test_info_holds_is_the_check_verdict():
     """A margin of -1e-11 holds within the default tolerance, and fails the check without it."""
     k_c = "cpf.coordination.k_c=0.01600000001"
-    report = MODELS["coordination"].info(scenario("cpf_delay_coordination", k_c))
+    report = MECHANISMS["coordination"].info(scenario("cpf_delay_coordination", k_c))
     assert report[K_C.format(1)]["margin"] == pytest.approx(-1e-11, rel=1e-3)
     assert report[K_C.format(1)]["holds"]
     with pytest.raises(
@@ -33,4 +33,34 @@ def test_info_holds_is_the_check_verdict():
     strict = scenario(
         "cpf_delay_coordination", k_c, "cpf.checks.tolerance=0", "cpf.checks.on_violation=warn"
     )
-    assert not MODELS["coordination"].info(strict)[K_C.format(1)]["holds"]
+    assert not MECHANISMS["coordination"].info(strict)[K_C.format(1)]["holds"]
+
+
+def test_info_reports_the_tdma_network():
+    """NET-INFO-1 (cpf_delay_tdma): airtime, slot and cycle minima, the age bound, Theorem 3.3."""
+    network = MECHANISMS["cpf"].info(scenario("cpf_delay_tdma"))["network"]
+    assert network["kinds"]["gamma"]["airtime"] == pytest.approx(3.5, rel=1e-9)
+    assert network["kinds"]["gamma"]["fits"]
+    assert network["min_slot"] == pytest.approx(3.9, rel=1e-9)
+    assert network["min_cycle"] == pytest.approx(19.5, rel=1e-9)
+    assert network["cycle"] == pytest.approx(20.0, rel=1e-9)
+    assert network["tau_max"] == pytest.approx(0.1, rel=1e-9)
+    assert network["guard_ok"]
+    assert network["delay_bound"] == pytest.approx(23.6, rel=1e-9)
+    assert network["theorem_3_3"] == {"holds": True, "reasons": []}
+
+
+def test_info_load_of_the_periodic_twin():
+    """NET-INFO-2: 3.5 s of airtime per second against 3.6 s per 20 s cycle, load 19.444."""
+    network = MECHANISMS["cpf"].info(scenario("cpf_delay_tdma_periodic"))["network"]
+    for row in network["agents"].values():
+        assert row["load"] == pytest.approx(3.5 / 0.18, rel=1e-9)
+
+
+def test_info_theorem_3_3_fails_without_a_bound():
+    """fifo has no age bound, so Theorem 3.3's bounded-delay condition is not shown."""
+    network = MECHANISMS["cpf"].info(scenario("cpf_delay_tdma", "channel.queue.policy=fifo"))[
+        "network"
+    ]
+    assert network["delay_bound"] is None
+    assert not network["theorem_3_3"]["holds"]

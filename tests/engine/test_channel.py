@@ -50,25 +50,29 @@ def _delays(outcomes):
 
 
 @pytest.mark.parametrize(
-    ("delay", "mean", "std"),
+    ("delay", "mean", "std", "support"),
     [
-        (ConstantDelay(value=0.2), 0.2, 0.0),
-        (UniformDelay(low=0.1, high=0.5), 0.3, 0.4 / np.sqrt(12)),
-        (ExponentialDelay(mean=0.05, offset=0.01), 0.06, 0.05),
+        (ConstantDelay(value=0.2), 0.2, 0.0, (0.2, 0.2)),
+        (UniformDelay(low=0.1, high=0.5), 0.3, 0.4 / np.sqrt(12), (0.1, 0.5)),
+        (ExponentialDelay(mean=0.05, offset=0.01), 0.06, 0.05, (0.01, np.inf)),
         (
             LogNormalDelay(mu=-3.0, sigma=0.5),
             np.exp(-3.0 + 0.125),
             np.sqrt((np.exp(0.25) - 1) * np.exp(-6.0 + 0.25)),
+            (0.0, np.inf),
         ),
     ],
     ids=["constant", "uniform", "exponential", "lognormal"],
 )
-def test_mean_delay_matches_model(delay, mean, std):
-    """Sample mean within 4 standard errors of the model mean."""
+def test_mean_delay_matches_model(delay, mean, std, support):
+    """Sample mean within 4 standard errors of the model mean; every sample in the model's
+    support (the offset of the exponential, the bounds of the uniform)."""
     d = _delays(_send_many(ChannelSpec(delay=delay)))
     assert d.size == N_MESSAGES
     assert abs(d.mean() - mean) <= 4 * std / np.sqrt(d.size) + 1e-12
-    assert d.min() >= 0.0
+    low, high = support  # to the rounding of t_recv - t_sent
+    assert low - 1e-12 <= d.min() and d.max() <= high + 1e-12
+    assert d.min() > 0.0  # the lognormal's support is open at 0
 
 
 def test_distance_delay_is_distance_over_speed():

@@ -15,7 +15,7 @@ from scipy.integrate import RK45
 
 from etcsim.engine import compiled as engine_compiled
 from etcsim.engine.behaviour import CompiledDerivative, Trigger
-from etcsim.engine.compiled import RHS_SIGNATURE, dormand_prince, propagate_compiled
+from etcsim.engine.compiled import RHS_SIGNATURE, CompiledPropagator, dormand_prince
 from etcsim.engine.integrate import propagate_ode
 from etcsim.errors import SolverError
 from etcsim.runner import simulate
@@ -64,6 +64,22 @@ def _steps(t_end, max_step=math.inf, max_steps=10**6):
     return out, out[-2]
 
 
+def compiled_segment(compiled, t0, z0, t_end, triggers):
+    """One segment of `compiled` on the compiled path, at the module's tolerances."""
+    propagator = CompiledPropagator(lambda: compiled, rtol=RTOL, atol=ATOL)
+    return propagator.propagate(t0, z0, t_end, triggers)
+
+
+def test_the_tableau_is_scipys():
+    """The Dormand-Prince coefficients frozen into the compiled stepper are scipy's RK45
+    tableau (C, A, B, E, P), bit for bit."""
+    for name in ("C", "A", "B", "E", "P"):
+        copy, ref = getattr(engine_compiled, f"_{name}"), getattr(RK45, name)
+        assert copy.shape == ref.shape and np.array_equal(copy, ref), name
+    assert engine_compiled._STAGES == RK45.n_stages
+    assert engine_compiled._EXPONENT == -1.0 / (RK45.error_estimator_order + 1)
+
+
 @pytest.mark.parametrize("max_step", [math.inf, 0.05])
 def test_dormand_prince_takes_scipys_steps(max_step):
     """Same steps as scipy's RK45 (count, boundaries to 1e-6 of a step), same right-hand-side
@@ -96,9 +112,9 @@ def test_chunks_continue_one_pass_exactly(monkeypatch):
     assert np.array_equal(np.concatenate([p[2] for p in parts]), Q)
     trig = Trigger("level", lambda t, z: 0.6 - z[0])
     compiled = CompiledDerivative(_forced_decay, P)
-    whole = propagate_compiled(compiled, 0.0, Z0, 5.0, [trig], rtol=RTOL, atol=ATOL)
+    whole = compiled_segment(compiled, 0.0, Z0, 5.0, [trig])
     monkeypatch.setattr(engine_compiled, "_FIRST_CHUNK", 1)
-    chunked = propagate_compiled(compiled, 0.0, Z0, 5.0, [trig], rtol=RTOL, atol=ATOL)
+    chunked = compiled_segment(compiled, 0.0, Z0, 5.0, [trig])
     assert chunked.t1 == whole.t1 and chunked.which == whole.which == 0
     probe = np.linspace(0.0, whole.t1, 50)
     assert np.array_equal(chunked(probe), whole(probe))
@@ -109,7 +125,7 @@ def test_crossing_instant_agrees_with_the_scipy_path():
     RK45, to 1e-10 s; the segment ends there and evaluates to the crossing state."""
     trig = Trigger("level", lambda t, z: 0.6 - z[0])
     compiled = CompiledDerivative(_forced_decay, P)
-    seg = propagate_compiled(compiled, 0.0, Z0, 5.0, [trig], rtol=RTOL, atol=ATOL)
+    seg = compiled_segment(compiled, 0.0, Z0, 5.0, [trig])
     ref = propagate_ode(_scipy_fun, 0.0, Z0, 5.0, [trig], rtol=RTOL, atol=ATOL)
     assert seg.which == 0 and ref.which == 0
     assert seg.t1 == pytest.approx(ref.t1, abs=1e-10)
@@ -128,18 +144,10 @@ def test_an_excursion_inside_one_step_is_not_missed():
     def g(t, z):
         return half**2 - (np.asarray(t) - centre) ** 2
 
-    seg = propagate_compiled(
-        CompiledDerivative(_forced_decay, P),
-        0.0,
-        Z0,
-        5.0,
-        [Trigger("bump", g)],
-        rtol=RTOL,
-        atol=ATOL,
-    )
+    seg = compiled_segment(CompiledDerivative(_forced_decay, P), 0.0, Z0, 5.0, [Trigger("bump", g)])
     samples = g(ts[k] + h * np.array([0.0, 0.25, 0.5, 0.75, 1.0]), None)
     assert samples.max() < 0.0
-    assert seg.which == 0 and seg.n_maxima >= 1
+    assert seg.which == 0 and seg.stats.maxima >= 1
     assert seg.t1 == pytest.approx(centre - half, abs=1e-12)
 
 
@@ -148,17 +156,17 @@ def test_a_non_finite_derivative_is_a_solver_error():
     start is reported as such."""
     compiled = CompiledDerivative(_blows_up_after_half, np.zeros(1))
     with pytest.raises(SolverError, match="failed at t=0.5 s: required step size") as info:
-        propagate_compiled(compiled, 0.0, np.ones(2), 2.0, [], rtol=RTOL, atol=ATOL)
+        compiled_segment(compiled, 0.0, np.ones(2), 2.0, [])
     assert info.value.t == pytest.approx(0.5, abs=1e-9)
     with pytest.raises(SolverError, match="non-finite"):
-        propagate_compiled(compiled, 1.0, np.ones(2), 2.0, [], rtol=RTOL, atol=ATOL)
+        compiled_segment(compiled, 1.0, np.ones(2), 2.0, [])
 
 
 def test_a_crossing_before_a_failure_ends_the_segment():
     """Steps past the crossing are discarded, a failure among them too."""
     trig = Trigger("late", lambda t, z: np.asarray(t) - 0.25)
     compiled = CompiledDerivative(_blows_up_after_half, np.zeros(1))
-    seg = propagate_compiled(compiled, 0.0, np.ones(2), 2.0, [trig], rtol=RTOL, atol=ATOL)
+    seg = compiled_segment(compiled, 0.0, np.ones(2), 2.0, [trig])
     assert seg.which == 0 and seg.t1 == pytest.approx(0.25, abs=1e-14)
     np.testing.assert_allclose(seg(0.25), np.exp(-0.25), rtol=1e-9)
 
@@ -180,9 +188,9 @@ def test_events_agree_with_scipys_rk45(name, overrides, monkeypatch):
     (the default) and scipy's RK45 give the same events, their times within 1e-9 s; the default
     really takes the compiled path, on every segment."""
     calls = []
-    real = engine_compiled.propagate_compiled
+    real = CompiledPropagator._propagate_impl
     monkeypatch.setattr(
-        engine_compiled, "propagate_compiled", lambda *a, **k: calls.append(1) or real(*a, **k)
+        CompiledPropagator, "_propagate_impl", lambda *a: calls.append(1) or real(*a)
     )
     fast, slow = (_run(name, flag, *overrides) for flag in ("true", "false"))
     assert len(calls) == fast.summary["solver"]["segments"] > 400

@@ -19,6 +19,7 @@ from etcsim.engine import (
 )
 from etcsim.engine.agent import HybridAgent
 from etcsim.engine.crossing import CrossingScan, suspect_windows, violations
+from etcsim.engine.integrate import SolverStats
 from etcsim.runner import simulate
 from tests.conftest import Ticker, run_behaviours, scenario
 
@@ -45,7 +46,7 @@ def test_ode_path_finds_a_bump_inside_one_step(method):
     )
     assert seg.which == 0
     assert seg.t1 == pytest.approx(BUMP_ROOT, abs=1e-9)
-    assert seg.n_maxima >= 1
+    assert seg.stats.maxima >= 1
 
 
 def test_lti_path_finds_a_bump_between_grid_points():
@@ -90,7 +91,8 @@ def test_a_trigger_at_or_above_zero_at_the_start_is_skipped_until_it_turns_negat
 
 
 def test_windows_of_two_triggers_resolve_to_the_earlier_root():
-    """Two triggers suspect in the same window: the earlier root and its trigger win."""
+    """Two triggers suspect in the same window: the earlier root and its trigger win; both
+    roots are located, and counted in the stats the scan is given."""
     times = np.linspace(0.0, 4.0, 5)
     late = Trigger("late", lambda t, z: z[0] - 2.5)
     early = Trigger("early", lambda t, z: z[0] - 2.2)
@@ -100,7 +102,9 @@ def test_windows_of_two_triggers_resolve_to_the_earlier_root():
         return np.atleast_1d(t)[None] if np.ndim(t) else np.array([t])
 
     scan = CrossingScan([late, early], times, suspect_windows(values), values, evaluate)
-    root, which = scan.first_crossing()
+    stats = SolverStats()
+    root, which = scan.first_crossing(stats)
+    assert stats.roots == 2 and stats.maxima == 0 and stats.nfev > 0
     assert which == 1 and root == pytest.approx(2.2, abs=1e-14)
 
 
@@ -134,15 +138,14 @@ def test_agent_counts_violations_it_lives_through(monkeypatch):
 @pytest.fixture
 def injected_violation(monkeypatch):
     """Every LTI segment starting at t = 0 reports one check point with g = 1 at t = 0."""
-    propagate = LtiPropagator.propagate
+    propagate = LtiPropagator._propagate_impl
 
-    def faulty(self, t0, z0, t_end, triggers):
-        seg = propagate(self, t0, z0, t_end, triggers)
-        if t0 == 0.0 and triggers:
-            seg.checks.append((np.array([0.0]), np.ones((len(triggers), 1))))
-        return seg
+    def faulty(self, seg, z0):
+        propagate(self, seg, z0)
+        if seg.t0 == 0.0 and seg.triggers:
+            seg.checks.append((np.array([0.0]), np.ones((len(seg.triggers), 1))))
 
-    monkeypatch.setattr(LtiPropagator, "propagate", faulty)
+    monkeypatch.setattr(LtiPropagator, "_propagate_impl", faulty)
 
 
 def test_summary_warning_and_strict_exit(injected_violation, tmp_path, capsys):

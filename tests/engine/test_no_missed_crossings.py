@@ -186,14 +186,16 @@ def test_issue_reproduction_fires_agent_5_on_time(tolerances, tol):
 
 @pytest.mark.parametrize("path", shipped_scenarios(), ids=lambda p: p.stem)
 def test_shipped_scenarios_report_no_violation(path):
-    """The first second of every shipped scenario: zero invariant violations."""
+    """The first seconds of every shipped scenario: zero invariant violations (dec: one DEKF
+    epoch of 2 s, the shortest horizon its validation accepts)."""
     short = ["horizon=1.0"]
     model = load_scenario(path).model
     # The metrics' windows lie inside the horizon.
     if model == "ranging":
         short.append("ranging.tail=1.0")
     if model.startswith("dec"):
-        short += ["dec.report.tail=1.0", "dec.report.after=0", "dec.report.rate_after=0"]
+        short += ["horizon=2.0", "dec.report.tail=1.0", "dec.report.after=0"]
+        short += ["dec.report.rate_after=0"]
     if model == "slap":
         short += ["horizon=4.0", "slap.report.tail_start=0", "slap.report.t_check=2"]
         short += ["slap.report.encircle_start=0"]

@@ -1,7 +1,5 @@
 """Framing and airtime (spec 07 §3): padding, frame counts, the two reference profiles."""
 
-import math
-
 import pytest
 
 from etcsim.errors import ScenarioError
@@ -122,7 +120,7 @@ def test_the_loader_builds_the_profile_from_yaml():
     }
     phy = build(PhySpec, data, "f.yaml", "channel.phy")
     assert phy == FSK80
-    assert phy.range_max == math.inf and phy.decode_time == 0.0
+    assert phy.range_max is None and phy.decode_time == 0.0  # None: unlimited
 
 
 @pytest.mark.parametrize(

@@ -7,6 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from etcsim.analysis.figures import kept_figures
+from tests.figure_contents import drawn
+
 TOOL = Path(__file__).resolve().parents[2] / "tools" / "figures_ch4.py"
 
 
@@ -25,11 +28,38 @@ def figures():
 
 
 def test_main_writes_the_four_figures(figures, tmp_path, capsys):
-    assert figures.main(["--out", str(tmp_path)]) == 0
-    for k in range(1, 5):
-        path = tmp_path / f"fig4_{k}.png"
-        assert path.is_file() and path.read_bytes().startswith(b"\x89PNG")
+    """Each figure draws its scenes with their verdicts in the labels (§9.3); in Fig. 4.1 the
+    virtual target's ranges are the target's."""
+    with kept_figures() as kept:
+        assert figures.main(["--out", str(tmp_path)]) == 0
+    paths = [tmp_path / f"fig4_{k}.png" for k in range(1, 5)]
+    figs = drawn(paths, kept, tmp_path)
     assert "4.4 line difference" in capsys.readouterr().out
+
+    plane, ranges = figs["fig4_1.png"]
+    assert list(plane.labelled) == ["tracker p(t)", "target q(t)", "virtual target q'(t)"]
+    assert (ranges.xlabel, ranges.ylabel) == ("t [s]", "range [m]")
+    r, r_twin = (line.get_ydata() for line in kept[paths[0]].axes[1].lines)
+    np.testing.assert_allclose(r_twin, r, rtol=1e-9)
+    assert kept[paths[0]].get_suptitle().startswith("Fig. 4.1: model B unobservable")
+
+    (fig2,) = figs["fig4_2.png"]
+    assert fig2.legend == (
+        "straight path: model A unobservable",
+        "unicycle: model A observable",
+        "target",
+        "image target (straight path)",
+    )
+    (fig3,) = figs["fig4_3.png"]
+    assert fig3.labelled == {
+        f"c_x = {cx:g}: model B observable": 1001 for cx in figures.CYCLOID_DRIFTS
+    }
+    line, arc = figs["fig4_4.png"]
+    assert line.title == "model A\ndifference: unobservable_from_difference\nstacked: unobservable"
+    assert arc.title == "model A\ndifference: observable\nstacked: observable"
+    assert "image target" in line.legend and "image target" not in arc.legend
+    for panel in (plane, fig2, fig3, line, arc):
+        assert (panel.xlabel, panel.ylabel) == ("x [m]", "y [m]")
 
 
 def test_the_verdicts_the_figures_show(figures):

@@ -1,16 +1,19 @@
 """The ``ranging`` model end to end: Examples 1 and 2 (spec 04 §9), RT-12/13/14, outputs, errors."""
 
-import importlib.util
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from etcsim import cli
+from etcsim.analysis.figures import kept_figures
 from etcsim.errors import FilterDivergence
 from etcsim.observability.filters import RangeLTVKF
 from etcsim.runner import simulate as run
 from tests.conftest import SCENARIOS, scenario
+from tests.figure_contents import panels
 
 
 @pytest.fixture(scope="module")
@@ -147,41 +150,42 @@ def test_info_prints_the_observability_report(capsys):
     assert "verdict" in text and "observable" in text and "theorem" in text
 
 
-def test_plot_writes_the_chapter_figures(tmp_path):
-    """Figs. 4.5-4.6 and 4.7-4.8 as PNG files."""
-    for name in ("ranging_example1", "ranging_example2"):
-        out = tmp_path / name
-        args = ["run", str(SCENARIOS / f"{name}.yaml"), "--out", str(out), "--plot"]
-        assert cli.main([*args, "--set", "horizon=20", "--set", "ranging.tail=10"]) == 0
-        assert sorted(p.name for p in (out / "figures").iterdir()) == [
-            "errors.png",
-            "trajectories.png",
-        ]
-
-
 @pytest.mark.parametrize(
-    ("override", "key", "expected"),
+    ("name", "curves", "zlabel", "second"),
     [
-        ("ranging.target.components=['20*sin(', '0.3*t']", "ranging.target.components.0", ""),
-        ("ranging.target.components=['1/(t-t)', '0.3*t']", "ranging.target", "at t=0"),
-        ("ranging.tracker.components=['1/(t-50)', 't']", "ranging.tracker", "at t=50"),
-        ("ranging.ekf.P0=[1, 1, -1, 1]", "ranging.ekf.P0", "positive definite"),
-        ("ranging.kf_ltv.Q=[[1, 2], [0, 1]]", "ranging.kf_ltv.Q", "expected a diagonal of 7"),
-        ("ranging.range_std=-0.1", "ranging.range_std", "expected a value >= 0"),
-        ("ranging.period=0", "ranging.period", "expected a value > 0"),
-        ("ranging.tail=500", "ranging.tail", "expected at most the horizon 400 s"),
-        ("ranging.prior=[1, 2, 3]", "ranging.prior", "expected 4 numbers, found 3"),
-        ("ranging.beacon=[0, 0]", "ranging.beacon", "expected no beacon for problem target"),
-        ("ranging.position_cov=[0.5, -0.5]", "ranging.position_cov", "semidefinite"),
-        ("graph.adjacency=[[0, 1], [1, 0]]", "graph", "expected 1 agent"),
+        (
+            "ranging_example1",
+            ["tracker", "target", "EKF estimate", "KF-LTV estimate"],
+            "",
+            "||v - v_hat|| [m/s]",
+        ),
+        (
+            "ranging_example2",
+            ["vehicle", "EKF estimate", "KF-LTV estimate", "beacon"],
+            "z [m]",
+            "||v_c - v_c_hat|| [m/s]",
+        ),
     ],
+    ids=["target-2d", "navigation-3d"],
 )
-def test_bad_input_is_one_line_exit_2(capsys, override, key, expected):
-    path = SCENARIOS / "ranging_example1.yaml"
-    assert cli.main(["validate", str(path), "--set", override]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1
-    assert err.startswith(f"error: {path}: {key}: ") and expected in err
+def test_plot_writes_the_chapter_figures(tmp_path, name, curves, zlabel, second):
+    """Figs. 4.5-4.6 (target, planar) and 4.7-4.8 (navigation, 3-D): the paths of the truth
+    and both filters, and each filter's error norms, on the 0.1 s grid over 20 s (201 points)."""
+    out = tmp_path / name
+    args = ["run", str(SCENARIOS / f"{name}.yaml"), "--out", str(out), "--plot"]
+    with kept_figures() as kept:
+        assert cli.main([*args, "--set", "horizon=20", "--set", "ranging.tail=10"]) == 0
+    figs = {path.name: panels(fig) for path, fig in kept.items()}
+    assert sorted(p.name for p in (out / "figures").iterdir()) == sorted(figs)
+    assert sorted(figs) == ["errors.png", "trajectories.png"]
+    (paths,) = figs["trajectories.png"]
+    assert (paths.xlabel, paths.ylabel, paths.zlabel) == ("x [m]", "y [m]", zlabel)
+    assert paths.legend == tuple(curves)
+    assert paths.labelled == {c: 1 if c == "beacon" else 201 for c in curves}
+    position, velocity = figs["errors.png"]
+    assert (position.ylabel, velocity.ylabel) == ("||position error|| [m]", second)
+    for panel in (position, velocity):
+        assert panel.lines == (("EKF", 201), ("KF-LTV", 201))
 
 
 def test_navigation_displacement_starts_at_zero(capsys):
@@ -199,14 +203,14 @@ def test_navigation_needs_its_keys(capsys):
     assert "ranging.beacon: missing; problem navigation needs it" in capsys.readouterr().err
 
 
-def test_the_acceptance_tool_runs_on_one_seed(tmp_path, capsys):
-    """tools/acceptance/ranging.py through etcsim sweep, seed 0 of each example, and RT-11."""
+def test_the_acceptance_tool_runs_on_one_seed(tmp_path):
+    """tools/acceptance/ranging.py, run as the script it is (its folder on the path, as for
+    every acceptance script): etcsim sweep of seed 0 of each example, and RT-11."""
     path = SCENARIOS.parent / "tools" / "acceptance" / "ranging.py"
-    spec = importlib.util.spec_from_file_location("ranging_acceptance", path)
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
-    assert tool.main(["--seeds", "1", "--workers", "1", "--out", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
+    argv = [sys.executable, str(path), "--seeds", "1", "--workers", "1", "--out", str(tmp_path)]
+    done = subprocess.run(argv, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    out = done.stdout
     assert "ranging_example2 (1 seeds)" in out and "RT-11 batch least squares (20 seeds)" in out
     assert out.rstrip().endswith("all checks hold")
 

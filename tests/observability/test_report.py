@@ -377,7 +377,13 @@ def test_report_dict_and_summary():
         "verdict": OBS,
         "theorem": "Thm 4.2",
     }
-    assert data["lam_min"] == pytest.approx(3.92e-3, rel=0.05) and data["cond"] > 1.0
+    assert data["lam_min"] == pytest.approx(3.92e-3, rel=0.05)
+    # W_hat = M_hat^T M_hat has unit columns, so its 7 eigenvalues sum to 7: the condition
+    # number lambda_max / lambda_min lies in [1 / lambda_min, 7 / lambda_min].
+    lam = report.singular_values**2
+    assert lam.sum() == pytest.approx(7.0, rel=1e-12)
+    assert data["cond"] == pytest.approx(lam.max() / data["lam_min"], rel=1e-12)
+    assert 1.0 / data["lam_min"] <= data["cond"] <= 7.0 / data["lam_min"]
     text = report.summary()
     for needle in (
         "rank 7/7",

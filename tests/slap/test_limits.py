@@ -4,7 +4,7 @@ above v_max, metric windows without samples; and what it accepts at the edge of 
 import pytest
 
 from etcsim import cli
-from etcsim.slap.mpc import MpcSpec, SlapMpc, check_floor
+from etcsim.slap.mpc import SlapMpc, SlapMpcSpec, check_floor
 from etcsim.slap.tracker import TrackerLimits
 from tests.conftest import SCENARIOS, scenario
 
@@ -21,9 +21,9 @@ def _validate(capsys, *overrides: str) -> tuple[int, str]:
 
 def test_the_work_is_solves_times_starts_times_squared_variables():
     """p (7 N + 5) variables per OCP; three starts with multistart, one without."""
-    assert MpcSpec().variables(2) == 94
-    assert MpcSpec().work(2, 201) == 201 * 3 * 94**2
-    assert MpcSpec(multistart=False, steps=60).work(1, 201) == 201 * 425**2
+    assert SlapMpcSpec().variables(2) == 94
+    assert SlapMpcSpec().work(2, 201) == 201 * 3 * 94**2
+    assert SlapMpcSpec(multistart=False, steps=60).work(1, 201) == 201 * 425**2
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -47,10 +47,10 @@ def test_a_speed_floor_at_v_max_is_accepted_and_above_it_refused():
     """min_speed = v_max pins v at v_max where reachable; above it the OCP has no speed left,
     and `SlapMpc` refuses it as the scenario does."""
     limits = TrackerLimits()
-    assert check_floor(MpcSpec(min_speed=limits.v_max), limits) == []
+    assert check_floor(SlapMpcSpec(min_speed=limits.v_max), limits) == []
     with pytest.raises(ValueError, match=r"`min_speed`: expected at most limits\.v_max = 4"):
         SlapMpc(
-            MpcSpec(min_speed=4.5), limits, Ts=2.0, sigma=0.5, r_star=100.0, model="A", dz=[[5]]
+            SlapMpcSpec(min_speed=4.5), limits, Ts=2.0, sigma=0.5, r_star=100.0, model="A", dz=[[5]]
         )
 
 

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from etcsim.slap.mpc import MpcSpec, SlapMpc, logdet, relaxed_barrier
+from etcsim.slap.mpc import SlapMpc, SlapMpcSpec, logdet, relaxed_barrier
 from etcsim.slap.tracker import TrackerLimits, rk4
 
 N = 6
@@ -17,7 +17,13 @@ INFO_B = np.linalg.inv(np.diag([200.0, 200.0, 0.5, 0.5]))
 def sim1a(spec=None):
     """Sim 1-A's first step: one tracker at depth 0, one target at depth 5 (spec §6.2)."""
     mpc = SlapMpc(
-        spec or MpcSpec(), TrackerLimits(), Ts=2.0, sigma=0.5, r_star=100.0, model="A", dz=[[-5.0]]
+        spec or SlapMpcSpec(),
+        TrackerLimits(),
+        Ts=2.0,
+        sigma=0.5,
+        r_star=100.0,
+        model="A",
+        dz=[[-5.0]],
     )
     data = {
         "trackers": [[-50.0, -50.0, math.pi / 4, 1.0, 0.0]],
@@ -31,7 +37,7 @@ def sim1a(spec=None):
 
 def sim2b(spec=None):
     """Sim 2-B's start: two trackers at depth 0, targets at depths 5 and 8 (spec §6.3)."""
-    spec = spec or MpcSpec(rho=(0.01, 0.0, 1.0), E=(0.001, 0.01))
+    spec = spec or SlapMpcSpec(rho=(0.01, 0.0, 1.0), E=(0.001, 0.01))
     dz = [[-5.0, -8.0], [-5.0, -8.0]]
     mpc = SlapMpc(spec, TrackerLimits(), Ts=2.0, sigma=0.5, r_star=100.0, model="B", dz=dz)
     data = {
@@ -177,12 +183,12 @@ def test_logdet_matches_numpy(n):
 
 def test_spec_defaults_and_checks():
     """The section defaults are those of the issue; negative weights are reported."""
-    spec = MpcSpec()
+    spec = SlapMpcSpec()
     assert (spec.steps, spec.substeps, spec.rho) == (6, 4, (0.01, 0.0, 0.0))
     assert (spec.E, spec.K, spec.barrier_delta) == ((0.001, 0.01), (1.0, 1.0), 1.0)
     assert (spec.multistart, spec.max_iter, spec.tol) == (True, 300, 1e-6)
     assert spec.check() == []
-    assert MpcSpec(rho=(0.01, -1.0, 0.0)).check()[0][0] == "rho"
+    assert SlapMpcSpec(rho=(0.01, -1.0, 0.0)).check()[0][0] == "rho"
 
 
 @pytest.mark.parametrize(
@@ -200,12 +206,14 @@ def test_bad_problem_data_raise(kwargs, match):
     args = {"Ts": 2.0, "sigma": 0.5, "r_star": 100.0, "model": "A", "dz": [[-5.0]]}
     limits = kwargs.pop("limits", TrackerLimits())
     with pytest.raises(ValueError, match=match):
-        SlapMpc(MpcSpec(), limits, **{**args, **kwargs})
+        SlapMpc(SlapMpcSpec(), limits, **{**args, **kwargs})
 
 
 def test_solve_checks_its_parameters():
     """solve needs build; model A needs velocities; model B refuses them; shapes are checked."""
-    mpc = SlapMpc(MpcSpec(), TrackerLimits(), Ts=2.0, sigma=0.5, r_star=100.0, model="A", dz=[[0]])
+    mpc = SlapMpc(
+        SlapMpcSpec(), TrackerLimits(), Ts=2.0, sigma=0.5, r_star=100.0, model="A", dz=[[0]]
+    )
     _, data = sim1a()
     with pytest.raises(RuntimeError, match="build"):
         mpc.solve(**data)
@@ -225,7 +233,7 @@ def test_solve_checks_its_parameters():
 @pytest.mark.parametrize("build", [sim1a, sim2b], ids=["sim1-A", "sim2-B"])
 def test_ocp_cost_matches_the_numpy_recursions(build):
     """The OCP's J equals (5.33)/(5.37) + (5.56) + the norms computed in numpy, to 1e-9."""
-    spec = MpcSpec(rho=(0.3, 2.0, 0.7), E=(0.001, 0.01), K=(1.0, 5.0))
+    spec = SlapMpcSpec(rho=(0.3, 2.0, 0.7), E=(0.001, 0.01), K=(1.0, 5.0))
     mpc, data = build(spec)
     rng = np.random.default_rng(7)
     for _ in range(3):
@@ -260,11 +268,12 @@ def test_sim2b_two_trackers_two_targets_solve_within_bounds():
 
 @pytest.mark.parametrize("build", [sim1a, sim2b], ids=["sim1-A", "sim2-B"])
 def test_warm_start_on_the_next_step(build):
-    """The shifted previous plan warm-starts the next step; reports iterations and time."""
+    """The shifted previous plan warm-starts the next step: IPOPT needs fewer iterations than
+    from the cold start (5 against 8 in Sim 1-A, 8 against 12 in Sim 2-B when measured)."""
     spec = (
-        MpcSpec(multistart=False)
+        SlapMpcSpec(multistart=False)
         if build is sim1a
-        else MpcSpec(rho=(0.01, 0.0, 1.0), multistart=False)
+        else SlapMpcSpec(rho=(0.01, 0.0, 1.0), multistart=False)
     )
     mpc, data = build(spec)
     first = mpc.solve(**data)
@@ -273,6 +282,8 @@ def test_warm_start_on_the_next_step(build):
     mpc.reset()
     cold = mpc.solve(**nxt)
     assert first.success and warm.success and cold.success
+    assert warm.iterations < cold.iterations
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-4)  # one optimum
     print(
         f"{build.__name__}: next step warm {warm.iterations} it {warm.solve_ms:.1f} ms, "
         f"cold {cold.iterations} it {cold.solve_ms:.1f} ms"
@@ -298,7 +309,7 @@ def test_multistart_keeps_the_lowest_successful_objective():
 
 def test_a_solver_whose_every_start_fails_reports_failure():
     """max_iter = 1 cannot converge: success False, no plans, and no exception."""
-    mpc, data = sim1a(MpcSpec(max_iter=1, tol=1e-12))
+    mpc, data = sim1a(SlapMpcSpec(max_iter=1, tol=1e-12))
     solution = mpc.solve(**data)
     assert not solution.success
     assert solution.plans is None and solution.n_succeeded == 0
@@ -310,10 +321,10 @@ def test_the_speed_floor_bounds_the_predicted_speeds():
     """slap.mpc.min_speed: every predicted speed of the plan at least the floor, lowered to
     what a_v_max reaches from the current speed (from rest with a_v_max = 0.03 m/s^2: 0.06 m/s
     after one step, the floor after two)."""
-    from etcsim.slap.mpc import MpcSpec, SlapMpc
+    from etcsim.slap.mpc import SlapMpc, SlapMpcSpec
     from etcsim.slap.tracker import TrackerLimits, rk4
 
-    spec = MpcSpec(rho=(0.01, 0.0, 1.0), min_speed=0.1)
+    spec = SlapMpcSpec(rho=(0.01, 0.0, 1.0), min_speed=0.1)
     mpc = SlapMpc(spec, TrackerLimits(), Ts=2.0, sigma=0.5, r_star=100.0, model="A", dz=[[-5.0]])
     mpc.build()
     tracker = np.array([[-30.0, -30.0, np.pi, 0.0, 0.0]])

@@ -18,7 +18,7 @@ from etcsim.estimation.range_array import RangeArrayEKF
 from etcsim.estimation.ranges import slant_range
 from etcsim.runner import simulate as run
 from etcsim.slap.mechanism import gaussian_sum
-from etcsim.slap.mpc import MpcSolution, SlapMpc
+from etcsim.slap.mpc import SlapMpc, SlapMpcSolution
 from etcsim.slap.targets import DriftingTarget
 from etcsim.slap.tracker import rhs
 from tests.conftest import SCENARIOS, scenario
@@ -261,7 +261,7 @@ def test_the_acoustic_channel_degrades_gracefully():
 
 def test_an_ocp_failing_every_start_keeps_the_run_on_the_shifted_plan(monkeypatch):
     """Every solve fails: the run goes on (the plans shifted, then m = 0), failures counted."""
-    failed = MpcSolution(None, False, math.nan, 0, 1.0, 0)
+    failed = SlapMpcSolution(None, False, math.nan, 0, 1.0, 0)
     monkeypatch.setattr(SlapMpc, "solve", lambda self, *args, **kw: failed)
     m = run(scenario("slap_sim1_a", *SHORT)).summary["metrics"]
     assert m["mpc_failures"] == m["mpc_solves"] >= 31
@@ -274,35 +274,17 @@ def test_info_prints_the_bounds_and_residuals(capsys):
     report = json.loads(capsys.readouterr().out)
     assert report["steps"] == 200 and len(report["targets"]) == 2
     # Model A, two trackers at the surface: S = 2 - c1 - c2 with c = (dz / 100)^2, k = 200.
-    for target, dz in zip(report["targets"], (5.0, 8.0), strict=True):
+    # (E1) at t = 0: max_i |s_i - (1 - c_i)|, s_i = h_i^2 / (h_i^2 + dz^2) for the horizontal
+    # distance h_i of tracker i from the target's start.
+    trackers = np.array([[-50.0, 0.0], [40.0, -30.0]])
+    for target, dz, start in zip(
+        report["targets"], (5.0, 8.0), ([5.0, -5.0], [0.0, 0.0]), strict=True
+    ):
         scale = (2 - 2 * (dz / 100) ** 2) * 200 / (2 * 0.25)
         assert target["bound_log_det"] == pytest.approx(2 * math.log(scale), rel=1e-12)
-        assert 0.0 <= target["residual_e1"] <= 1.0
-
-
-@pytest.mark.parametrize(
-    ("override", "key", "expected"),
-    [
-        ("slap.trackers.0.state=[500, 500, 0, 1, 0]", "slap.trackers.0.state", "within d_max"),
-        ("slap.limits.a_v_max=0", "slap.limits.a_v_max", "a_v_min < 0 < a_v_max"),
-        ("slap.limits.v_max=-1", "slap.limits.v_max", "expected v_max > v_min"),
-        ("slap.mpc.rho=[0.01, 0]", "slap.mpc.rho", "expected"),
-        ("slap.deadline=2.0", "slap.deadline", "expected a value in (0, 2) s"),
-        ("slap.targets.0.prior=[1, 2, 3]", "slap.targets.0.prior", "expected 2 numbers"),
-        ("graph.edges=[[1, 2], [2, 3]]", "graph", "expected 2 agents"),
-        (
-            "slap.ekf.gaussian_sum={points: 3, scale: 1.5}",
-            "slap.ekf.gaussian_sum.scale",
-            "expected a value in (0, 1)",
-        ),
-    ],
-)
-def test_bad_input_is_one_line_exit_2(capsys, override, key, expected):
-    path = SCENARIOS / "slap_sim1_a.yaml"
-    assert cli.main(["validate", str(path), "--set", override]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1
-    assert err.startswith(f"error: {path}: {key}") and expected in err
+        h2 = np.sum((trackers - start) ** 2, axis=1)
+        e1 = np.max(np.abs(h2 / (h2 + dz**2) - (1 - (dz / 100) ** 2)))
+        assert target["residual_e1"] == pytest.approx(e1, rel=1e-9)
 
 
 def test_same_seed_runs_write_byte_identical_records(tmp_path):

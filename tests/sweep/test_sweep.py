@@ -14,14 +14,15 @@ import pyarrow.parquet as pq
 import pytest
 
 from etcsim import cli
-from etcsim.analysis.metrics import event_summary
+from etcsim.analysis.figures import kept_figures
+from etcsim.analysis.metrics import broadcast_times, event_summary
 from etcsim.consensus.rendezvous import RENDEZVOUS
 from etcsim.errors import ScenarioError
-from etcsim.sweeps import figures
 from etcsim.sweeps.figures import draw_sweep
 from etcsim.sweeps.grid import SweepPoint, parse_seeds, parse_values
 from etcsim.sweeps.runner import summary_table
 from tests.conftest import SCENARIOS
+from tests.figure_contents import panels
 
 WHERE = ("<command line>", "k")
 SMALL = ["--set", "horizon=2.0", "--set", "channel.delay={model: uniform, low: 0.0, high: 0.01}"]
@@ -89,8 +90,11 @@ def _sweep(out, *extra):
 
 
 def test_process_pool_and_dask_local_cluster_agree(tmp_path):
-    """Three thresholds x two seeds: the same summary.parquet values from both executors."""
-    pool = _sweep(tmp_path / "pool", "--workers", "2")
+    """Three thresholds x two seeds: the same summary.parquet values from both executors; the
+    chart plots the seeds' mean per threshold, each histogram panel every positive gap between
+    one agent's broadcasts at its threshold."""
+    with kept_figures() as kept:
+        pool = _sweep(tmp_path / "pool", "--workers", "2")
     dask = _sweep(tmp_path / "dask", "--workers", "2", "--dask", "local")
     assert pool.num_rows == 6
     assert pool.equals(dask)
@@ -98,6 +102,27 @@ def test_process_pool_and_dask_local_cluster_agree(tmp_path):
     assert len(set(pool.column("point").to_pylist())) == 6
     for name in ("messages_vs_error.png", "iet_histograms.png", "sweep.json"):
         assert (tmp_path / "pool" / name).is_file()
+    figs = {path.name: fig for path, fig in kept.items()}
+    (chart,) = panels(figs["messages_vs_error.png"])
+    assert (chart.xlabel, chart.ylabel, chart.xscale) == ("xi_norm_max_tail", "broadcasts", "log")
+    rows = pool.to_pylist()
+    c0s = [0.001, 0.01, 0.1]
+    mean = {
+        k: [np.mean([r[k] for r in rows if r["consensus.threshold.c0"] == c]) for c in c0s]
+        for k in ("xi_norm_max_tail", "broadcasts")
+    }
+    curve = figs["messages_vs_error.png"].axes[0].lines[0]
+    np.testing.assert_allclose(curve.get_xdata(), mean["xi_norm_max_tail"], rtol=1e-12)
+    np.testing.assert_allclose(curve.get_ydata(), mean["broadcasts"], rtol=1e-12)
+    histograms = figs["iet_histograms.png"].axes
+    assert [ax.get_title() for ax in histograms] == [f"consensus.threshold.c0 = {c:g}" for c in c0s]
+    for ax, c in zip(histograms, c0s, strict=True):
+        gaps = 0
+        for r in rows:
+            if r["consensus.threshold.c0"] == c:
+                events = pq.read_table(tmp_path / "pool" / "points" / r["point"] / "events.parquet")
+                gaps += sum(int(np.sum(np.diff(t) > 0)) for t in broadcast_times(events, 6))
+        assert sum(bar.get_height() for bar in ax.patches) == gaps
     # Every point has the engine issue's run folder.
     point = tmp_path / "pool" / "points" / pool.column("point")[0].as_py()
     assert {"summary.json", "events.parquet", "signals.parquet", "scenario.resolved.yaml"} <= {
@@ -129,6 +154,7 @@ def test_six_agent_trend_in_the_threshold(tmp_path):
     assert all(a <= b for a, b in zip(tail, tail[1:], strict=False))
 
 
+@pytest.mark.timeout(600)  # the killed sweep must have finished two of its points
 def test_killed_sweep_resumes_with_only_the_missing_points(tmp_path, capsys):
     out = tmp_path / "sweep"
     args = [
@@ -149,9 +175,8 @@ def test_killed_sweep_resumes_with_only_the_missing_points(tmp_path, capsys):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    deadline = time.time() + 120
     done = []
-    while time.time() < deadline and len(done) < 2:
+    while len(done) < 2:
         time.sleep(0.2)
         done = list((out / "points").glob("*/summary.json")) if (out / "points").is_dir() else []
     os.killpg(proc.pid, signal.SIGKILL)
@@ -282,31 +307,19 @@ def test_sweep_block_takes_explicit_seeds(tmp_path):
 def test_message_metric_is_the_default_y_axis(tmp_path, monkeypatch):
     """A mechanism's ``message_metric`` goes to sweep.json and onto the y axis of the chart."""
     monkeypatch.setattr(RENDEZVOUS, "message_metric", "deliveries", raising=False)
-    labels = _capture_figures(monkeypatch)
     out = tmp_path / "o"
     grid = ["--grid", "rendezvous.threshold.value=0.4,0.6"]
-    assert cli.main(["sweep", *RENDEZVOUS_SMALL, *grid, "--out", str(out)]) == 0
+    with kept_figures() as kept:
+        assert cli.main(["sweep", *RENDEZVOUS_SMALL, *grid, "--out", str(out)]) == 0
     assert json.loads((out / "sweep.json").read_text())["message_metric"] == "deliveries"
-    assert labels["messages_vs_error.png"] == [("deliveries", [])]
+    (chart,) = _drawn(kept)["messages_vs_error.png"]
+    assert (chart.ylabel, chart.legend) == ("deliveries", ())
+    assert chart.lines[0][1] == 2  # one point per threshold
 
 
-def _capture_figures(monkeypatch) -> dict:
-    """Record, per saved figure, each panel's y label and legend texts."""
-    seen = {}
-    save = figures.save_figure
-
-    def capture(fig, path):
-        seen[path.name] = [
-            (ax.get_ylabel(), [t.get_text() for t in ax.get_legend().get_texts()])
-            if ax.get_legend()
-            else (ax.get_ylabel(), [])
-            for ax in fig.axes
-            if ax.axison
-        ]
-        return save(fig, path)
-
-    monkeypatch.setattr(figures, "save_figure", capture)
-    return seen
+def _drawn(kept: dict) -> dict:
+    """The visible panels of each kept figure, by file name."""
+    return {path.name: panels(fig) for path, fig in kept.items()}
 
 
 def _two_kind_events(period: float) -> pa.Table:
@@ -329,7 +342,7 @@ def _two_kind_events(period: float) -> pa.Table:
     )
 
 
-def test_two_message_kinds_in_the_table_and_the_figures(tmp_path, monkeypatch):
+def test_two_message_kinds_in_the_table_and_the_figures(tmp_path):
     """Per-kind totals become summary columns; the IET panels draw one histogram per kind."""
     points, summaries = [], []
     for index, period in enumerate([0.1, 0.2]):
@@ -347,13 +360,19 @@ def test_two_message_kinds_in_the_table_and_the_figures(tmp_path, monkeypatch):
     meta = {"scenario": "s", "keys": ["period"], "error_metric": "err"}
     meta["message_metric"] = "broadcasts_tick"
     (tmp_path / "sweep.json").write_text(json.dumps(meta))
-    labels = _capture_figures(monkeypatch)
-    draw_sweep(tmp_path)
-    assert labels["messages_vs_error.png"] == [("broadcasts_tick", [])]
-    assert labels["iet_histograms.png"] == [("", ["even", "tick"])] * 2
+    with kept_figures() as kept:
+        draw_sweep(tmp_path)
+    figs = _drawn(kept)
+    (chart,) = figs["messages_vs_error.png"]
+    assert (chart.xlabel, chart.ylabel, chart.legend) == ("err", "broadcasts_tick", ())
+    assert chart.lines[0][1] == 2  # one point per period
+    # One step histogram (one patch) per kind in each period's panel.
+    iet = figs["iet_histograms.png"]
+    assert [p.title for p in iet] == ["period = 0.1", "period = 0.2"]
+    assert all((p.legend, p.patches) == (("even", "tick"), 2) for p in iet)
 
 
-def test_zipped_keys_are_one_axis_of_the_chart(tmp_path, monkeypatch):
+def test_zipped_keys_are_one_axis_of_the_chart(tmp_path):
     """Keys zipped together vary as one: one curve along the first, not one per value of the
     second (the KLD chart of dec_2d_3_etc zips c0 and c1)."""
     points, summaries = [], []
@@ -370,7 +389,12 @@ def test_zipped_keys_are_one_axis_of_the_chart(tmp_path, monkeypatch):
     meta = {"scenario": "s", "keys": ["period", "twice"], "zipped": ["period", "twice"]}
     meta["error_metric"] = "err"
     (tmp_path / "sweep.json").write_text(json.dumps(meta))
-    labels = _capture_figures(monkeypatch)
-    draw_sweep(tmp_path)
-    assert labels["messages_vs_error.png"] == [("broadcasts", [])]  # one curve, no legend
-    assert len(labels["iet_histograms.png"]) == 3  # one panel per value of the zipped axis
+    with kept_figures() as kept:
+        draw_sweep(tmp_path)
+    figs = _drawn(kept)
+    (chart,) = figs["messages_vs_error.png"]
+    assert (chart.ylabel, chart.legend) == ("broadcasts", ())  # one curve, no legend
+    assert chart.lines[0][1] == 3  # through the three zipped points
+    # One panel per value of the zipped axis, named by its first key.
+    titles = [p.title for p in figs["iet_histograms.png"]]
+    assert titles == ["period = 0.1", "period = 0.2", "period = 0.25"]

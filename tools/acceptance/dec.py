@@ -25,19 +25,20 @@ when at least ceil(0.9 N) of N seeds meet it (9 of 10, as §10.2 says). The line
   ``signals.parquet`` (column ``xtilde`` at t = 20 s, the largest over the trackers).
 
 ``--scenarios`` runs a subset of the four; a comparison that needs a scenario left out is
-skipped, with a note. ``--quick`` runs 2 seeds (a smoke test; ``--seeds`` still wins).
+skipped, with a note. ``--quick`` runs 2 seeds (a smoke test; ``--seeds`` still wins). A sweep
+resumes: points already finished under ``--out`` are read, not run again, so pass ``--fresh``
+after the model changed.
 
 Usage::
 
     python tools/acceptance/dec.py [--seeds 10] [--first-seed 10] [--workers 2]
-        [--out runs/acceptance_dec] [--scenarios dec_2d_1 ...] [--quick]
+        [--out runs/acceptance_dec] [--scenarios dec_2d_1 ...] [--quick] [--fresh]
 
 Exit status 0 when every line checked passes, 1 otherwise.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import statistics
@@ -48,9 +49,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
-from seeded_sweep import sweep_seeds
-
-ROOT = Path(__file__).resolve().parents[2]
+from seeded_sweep import acceptance_main, runnable_lines
 
 SCENARIOS = {
     "dec_2d_1": "S2D-1",
@@ -375,15 +374,9 @@ def check(lines: list[Line | Median], points: dict[str, dict[int, Point]]) -> li
     need = math.ceil(0.9 * len(seeds))
     print(f"\nspec 06 §10.2, seeds {', '.join(map(str, seeds))}: a line passes on >= {need} seeds")
     print(f"  {'scenario':<15} {'quantity':<54} {'target':<22} {'measured':<20} {'pass':>5}")
-    failures, notes, absent = [], [], 0
-    for line in lines:
-        missing = [SCENARIOS[name] for name in line.needs if name not in points]
-        if len(missing) == len(line.needs):
-            absent += 1
-            continue
-        if missing:
-            notes.append(f"{line.label}: {line.quantity} (needs {', '.join(missing)})")
-            continue
+    failures = []
+    runnable, skipped = runnable_lines(lines, points, SCENARIOS)
+    for line in runnable:
         if isinstance(line, Median):
             a = statistics.median(line.measure(points[line.better][s]) for s in seeds)
             b = statistics.median(line.measure(points[line.worse][s]) for s in seeds)
@@ -405,45 +398,22 @@ def check(lines: list[Line | Median], points: dict[str, dict[int, Point]]) -> li
         )
         if not ok:
             failures.append(f"{line.label}: {line.quantity} {line.target}: {'; '.join(bad)}")
-    if absent:
-        print(f"  skipped {absent} lines of the scenarios not run")
-    for note in notes:
+    for note in skipped:
         print(f"  skipped {note}")
     return failures
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, help="number of seeds (default 10, 2 with --quick)")
-    parser.add_argument("--first-seed", type=int, default=10, help="first seed (default 10)")
-    parser.add_argument("--workers", type=int, default=2, help="sweep worker processes")
-    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "acceptance_dec")
-    parser.add_argument(
-        "--scenarios",
-        nargs="+",
-        choices=SCENARIOS,
-        default=list(SCENARIOS),
-        help="a subset of the scenarios (comparisons needing another are skipped)",
+    """Seeds 10 .. 19 of the nine scenarios, every §10.2 line (`acceptance_main`)."""
+    return acceptance_main(
+        argv,
+        "dec",
+        __doc__,
+        list(SCENARIOS),
+        first_seed=10,
+        read_point=read_point,
+        check=lambda points: check(LINES, points),
     )
-    parser.add_argument("--quick", action="store_true", help="2 seeds: a smoke test")
-    args = parser.parse_args(argv)
-    count = args.seeds if args.seeds is not None else 2 if args.quick else 10
-    if count < 1:
-        parser.error(f"--seeds must be at least 1, found {count}")
-    seeds = list(range(args.first_seed, args.first_seed + count))
-    points = {
-        name: {
-            seed: read_point(folder, seed)
-            for seed, folder in sweep_seeds(name, seeds, args.workers, args.out).items()
-        }
-        for name in args.scenarios
-    }
-    failures = check(LINES, points)
-    print()
-    for line in failures:
-        print(f"FAIL {line}")
-    print("all lines pass" if not failures else f"{len(failures)} lines failed")
-    return 1 if failures else 0
 
 
 if __name__ == "__main__":

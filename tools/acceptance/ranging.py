@@ -1,8 +1,8 @@
 """Acceptance of Chapter 4 (spec 04 §9-§10): Examples 1 and 2 over seeds, RT-11/12/13.
 
-Runs ``etcsim sweep`` over seeds 0 .. N-1 of ``scenarios/ranging_example1.yaml`` and
-``scenarios/ranging_example2.yaml``, prints the measured tail errors (mean and worst seed) beside
-the spec's §9 references, and checks, seed by seed:
+Runs ``etcsim sweep`` over seeds 0 .. 9 (``--first-seed``, ``--seeds``) of
+``scenarios/ranging_example1.yaml`` and ``scenarios/ranging_example2.yaml``, prints the measured
+tail errors (mean and worst seed) beside the spec's §9 references, and checks, seed by seed:
 
 * the bounds of the Chapter 4 issue: Example 1 EKF <= 1.0 m, KF-LTV <= 1.2 m; Example 2 EKF
   <= 1.2 m (tail position error, every seed); Example 2 KF-LTV <= 2.0 m on the mean over the
@@ -15,25 +15,23 @@ the spec's §9 references, and checks, seed by seed:
 
 Usage::
 
-    python tools/acceptance/ranging.py [--seeds 10] [--workers 2] [--out runs/acceptance_ranging]
+    python tools/acceptance/ranging.py [--seeds 10] [--first-seed 0] [--workers 2]
+        [--out runs/acceptance_ranging] [--scenarios ranging_example1 ...] [--quick] [--fresh]
 
 Exit status 0 when every check holds, 1 otherwise.
 """
 
 from __future__ import annotations
 
-import argparse
-import subprocess
+import json
 import sys
 from pathlib import Path
 
 import numpy as np
-import pyarrow.parquet as pq
+from seeded_sweep import acceptance_main
 
 from etcsim.estimation.trajectories import EXAMPLE1_TRACKER
 from etcsim.observability import batch_localize
-
-ROOT = Path(__file__).resolve().parents[2]
 
 # Spec 04 §9 references (10 seeds, tail mean; worst seed where the spec gives one).
 REFERENCE = {
@@ -76,25 +74,9 @@ BOUNDS = {
 MEAN_ONLY = {("ranging_example2", "pos_err_tail_mean_kf_ltv")}
 
 
-def sweep(name: str, seeds: int, workers: int, out: Path) -> dict[str, np.ndarray]:
-    """Run the scenario over seeds 0 .. seeds-1 with ``etcsim sweep``; its summary columns."""
-    folder = out / name
-    command = [
-        sys.executable,
-        "-m",
-        "etcsim",
-        "sweep",
-        str(ROOT / "scenarios" / f"{name}.yaml"),
-        "--seeds",
-        f"range(0, {seeds})",
-        "--workers",
-        str(workers),
-        "--out",
-        str(folder),
-    ]
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    table = pq.read_table(folder / "summary.parquet")
-    return {c: table.column(c).to_numpy(zero_copy_only=False) for c in table.column_names}
+def read_point(folder: Path, seed: int) -> dict[str, float]:
+    """The metrics of the run folder `folder`."""
+    return json.loads((folder / "summary.json").read_text())["metrics"]
 
 
 def check_example(name: str, rows: dict[str, np.ndarray]) -> list[str]:
@@ -144,21 +126,23 @@ def batch_ls(seeds: int) -> list[str]:
     return [f"RT-11 mean errors {pos:.3g} m, {vel:.3g} m/s"] if not (pos < 1 and vel < 0.01) else []
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10, help="seeds per example (default 10)")
-    parser.add_argument("--workers", type=int, default=2, help="sweep worker processes")
-    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "acceptance_ranging")
-    args = parser.parse_args(argv)
+def report(points: dict[str, dict[int, dict[str, float]]]) -> list[str]:
+    """Each example's table and bounds, then RT-11 over max(N, 20) seeds; the failed checks."""
     failures = []
-    for name in REFERENCE:
-        failures += check_example(name, sweep(name, args.seeds, args.workers, args.out))
-    failures += batch_ls(max(args.seeds, 20))
-    print()
-    for line in failures:
-        print(f"FAIL {line}")
-    print("all checks hold" if not failures else f"{len(failures)} checks failed")
-    return 1 if failures else 0
+    for name, by_seed in points.items():
+        seeds = sorted(by_seed)
+        rows = {"seed": np.array(seeds)}
+        rows |= {m: np.array([by_seed[s][m] for s in seeds]) for m in by_seed[seeds[0]]}
+        failures += check_example(name, rows)
+    count = len(next(iter(points.values())))
+    return failures + batch_ls(max(count, 20))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Seeds 0 .. 9 of both examples and RT-11 (`acceptance_main`)."""
+    return acceptance_main(
+        argv, "ranging", __doc__, list(REFERENCE), first_seed=0, read_point=read_point, check=report
+    )
 
 
 if __name__ == "__main__":

@@ -36,7 +36,6 @@ Exit status 0 when every line holds on every seed, 1 otherwise.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -44,9 +43,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from seeded_sweep import sweep_seeds
-
-ROOT = Path(__file__).resolve().parents[2]
+from seeded_sweep import acceptance_main, runnable_lines
 
 SCENARIOS = {
     "slap_sim1_a": "Sim1-A",
@@ -241,15 +238,9 @@ def check(lines: list[Line], points: dict[str, dict[int, Point]]) -> list[str]:
     print(
         f"  {'run':<16} {'quantity':<48} {'bound':<10} {'measured':<19} {'[proto]':<12} {'pass':>5}"
     )
-    failures, notes, absent = [], [], 0
-    for line in lines:
-        missing = [SCENARIOS[name] for name in line.needs if name not in points]
-        if len(missing) == len(line.needs):
-            absent += 1
-            continue
-        if missing:
-            notes.append(f"{line.label}: {line.quantity} (needs {', '.join(missing)})")
-            continue
+    failures = []
+    runnable, skipped = runnable_lines(lines, points, SCENARIOS)
+    for line in runnable:
         values = [line.value({name: points[name][s] for name in line.needs}) for s in seeds]
         bad = [
             f"seed {s}: {v:.4g}" for s, v in zip(seeds, values, strict=True) if not line.holds(v)
@@ -262,9 +253,7 @@ def check(lines: list[Line], points: dict[str, dict[int, Point]]) -> list[str]:
         )
         if bad:
             failures.append(f"{line.label}: {line.quantity} {line.bound}: {'; '.join(bad)}")
-    if absent:
-        print(f"  skipped {absent} lines of the runs not made")
-    for note in notes:
+    for note in skipped:
         print(f"  skipped {note}")
     return failures
 
@@ -291,42 +280,18 @@ def solver_summary(points: dict[str, dict[int, Point]]) -> None:
         )
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, help="number of seeds (default 10, 2 with --quick)")
-    parser.add_argument("--first-seed", type=int, default=1, help="first seed (default 1)")
-    parser.add_argument("--workers", type=int, default=2, help="sweep worker processes")
-    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "acceptance_slap")
-    parser.add_argument(
-        "--scenarios",
-        nargs="+",
-        choices=SCENARIOS,
-        default=list(SCENARIOS),
-        help="a subset of the four runs (comparisons needing another are skipped)",
-    )
-    parser.add_argument("--quick", action="store_true", help="2 seeds: a smoke test")
-    parser.add_argument(
-        "--fresh", action="store_true", help="delete the runs' sweep folders under --out first"
-    )
-    args = parser.parse_args(argv)
-    count = args.seeds if args.seeds is not None else 2 if args.quick else 10
-    if count < 1:
-        parser.error(f"--seeds must be at least 1, found {count}")
-    seeds = list(range(args.first_seed, args.first_seed + count))
-    points = {
-        name: {
-            seed: read_point(folder, seed)
-            for seed, folder in sweep_seeds(name, seeds, args.workers, args.out, args.fresh).items()
-        }
-        for name in args.scenarios
-    }
+def report(points: dict[str, dict[int, Point]]) -> list[str]:
+    """The §7.2 lines, then the solver summary; the failed lines."""
     failures = check(LINES, points)
     solver_summary(points)
-    print()
-    for line in failures:
-        print(f"FAIL {line}")
-    print("all lines pass on every seed" if not failures else f"{len(failures)} lines failed")
-    return 1 if failures else 0
+    return failures
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Seeds 1 .. 10 of the four runs, every §7.2 line on every seed (`acceptance_main`)."""
+    return acceptance_main(
+        argv, "slap", __doc__, list(SCENARIOS), first_seed=1, read_point=read_point, check=report
+    )
 
 
 if __name__ == "__main__":

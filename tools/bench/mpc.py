@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from etcsim.models import MODELS
+from etcsim.mechanisms import MECHANISMS
 from etcsim.runner import simulate
 from etcsim.scenario import load_scenario
 from etcsim.threads import limit_threads
@@ -29,14 +29,14 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario(SCENARIO, args.overrides)
     captured = []
-    original = MODELS["cpf"].behaviours
+    original = MECHANISMS["cpf"].behaviours
 
     def keep(*a, **k):
         behaviours = original(*a, **k)
         captured.extend(behaviours)
         return behaviours
 
-    MODELS["cpf"].behaviours = keep
+    MECHANISMS["cpf"].behaviours = keep
     start = time.perf_counter()
     run = simulate(scenario)
     wall = time.perf_counter() - start

@@ -1,11 +1,12 @@
 """The ``double_integrator`` mechanism: its scenario section, checks, behaviours and outputs.
 
-What etcsim asks of a mechanism is written in ``etcsim.models``; this module is one, found by
+What etcsim asks of a mechanism is written in ``etcsim.mechanisms``; this module is one, found by
 etcsim through the entry point ``double_integrator`` of the group ``etcsim.mechanisms``.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -14,6 +15,7 @@ from etcsim.analysis.figures import plot_components, plot_raster, plot_series
 from etcsim.analysis.metrics import signal_matrix, xi_norm
 from etcsim.config import config, param
 from etcsim.engine import Topology
+from etcsim.mechanisms import RunTables
 from etcsim_double_integrator.agent import DoubleIntegratorAgent
 
 __all__ = ["DOUBLE_INTEGRATOR", "DoubleIntegratorParams", "RelativeThreshold", "closed_loop_poles"]
@@ -87,7 +89,7 @@ def closed_loop_poles(laplacian: np.ndarray, kp: float, kv: float) -> np.ndarray
 
 
 class _DoubleIntegrator:
-    """The ``double_integrator`` mechanism (the contract of ``etcsim.models``)."""
+    """The ``double_integrator`` mechanism (the contract of ``etcsim.mechanisms``)."""
 
     Params = DoubleIntegratorParams
     error_metric = "xi_norm_max_tail"  # the default error axis of sweep charts
@@ -135,8 +137,9 @@ class _DoubleIntegrator:
             for i in range(topology.n)
         ]
 
-    def metrics(self, scenario, topology, events, signals, records, reports) -> dict:
+    def metrics(self, scenario, run: RunTables) -> dict:
         """||xi|| of the state (p, v), final and over the last 20 %; the spread of positions."""
+        topology, signals = run.topology, run.signals
         t, x = signal_matrix(signals, "x", topology.n)
         xi = xi_norm(x, topology)
         d = x.shape[2] // 2
@@ -152,8 +155,9 @@ class _DoubleIntegrator:
             out["error_excess_max"] = float(np.max(e - h))
         return out
 
-    def figures(self, scenario, topology, events, signals, records, folder):
+    def figures(self, scenario, run: RunTables, folder: Path, companions=None) -> list[Path]:
         """States, the broadcast raster and ||xi(t)||."""
+        topology, events, signals = run.topology, run.events, run.signals
         t, x = signal_matrix(signals, "x", topology.n)
         return [
             plot_components(t, x, folder / "states.png", "Positions, then velocities"),

@@ -13,7 +13,7 @@ from etcsim_double_integrator import DoubleIntegratorAgent, closed_loop_poles, f
 from etcsim.analysis.metrics import broadcast_times
 from etcsim.engine import ChannelSpec, MonitoringSpec, SeedTree, Simulation, SolverSpec, Topology
 from etcsim.errors import ScenarioError
-from etcsim.models import model_entries
+from etcsim.mechanisms import mechanism_entries
 from etcsim.runner import simulate
 from etcsim.scenario import load_scenario
 
@@ -84,7 +84,7 @@ def test_poles_of_a_path_are_stable_for_positive_gains():
 
 
 def test_etcsim_finds_the_plug_in():
-    (entry,) = [e for e in model_entries() if e.name == "double_integrator"]
+    (entry,) = [e for e in mechanism_entries() if e.name == "double_integrator"]
     assert entry.error is None and entry.origin == "etcsim-double-integrator 0.1.0"
 
 
