@@ -1,8 +1,11 @@
 """etcsim/dec/figures.py (spec 06 §9.4): which figures each scenario draws, as PNG files."""
 
+import pyarrow.compute as pc
 import pytest
 
 from etcsim import api
+from etcsim.analysis.figures import kept_figures
+from tests.figure_contents import panels
 
 _SHORT = {"dec.report.tail": 5, "dec.report.after": 0, "dec.report.rate_after": 0}
 
@@ -71,3 +74,28 @@ def test_the_etc_scenario_draws_figs_6_15_to_6_18(tmp_path):
         "broadcasts_dekf.png",
     ]
     _assert_pngs(paths, tmp_path, names)
+
+
+def test_dec_figures_hold_the_runs_data(tmp_path):
+    """What the ETC-coordination figures hold, read from the Figure objects: gamma and gamma'
+    of each tracker on the signal grid with bar-omega, and per message kind a raster whose
+    points are that kind's broadcasts of each tracker, counted in the title."""
+    overrides = {"horizon": 6.0, **_SHORT, "dec.coordination.mode": "etc"}
+    run = api.run("dec_2d_3", overrides=overrides)
+    with kept_figures() as kept:
+        run.figures(tmp_path)
+    by_name = {path.name: fig for path, fig in kept.items()}
+    n = 3
+    grid = len(set(run.signals.column("t").to_pylist()))
+    gamma, rates = panels(by_name["path_parameters.png"])
+    assert gamma.labelled == {f"tracker {i}": grid for i in range(1, n + 1)}
+    assert rates.legend == (*(f"tracker {i}" for i in range(1, n + 1)), "bar-omega")
+    assert (gamma.ylabel, rates.ylabel, rates.xlabel) == ("gamma [rad]", "gamma' [rad/s]", "t [s]")
+    sent = run.events.filter(pc.equal(run.events.column("kind"), "broadcast"))
+    for kind in ("coord", "dekf"):
+        mine = sent.filter(pc.equal(sent.column("msg_kind"), kind))
+        (raster,) = panels(by_name[f"broadcasts_{kind}.png"])
+        per_agent = [pc.sum(pc.equal(mine.column("agent"), i)).as_py() for i in range(1, n + 1)]
+        assert [points for _, points in raster.lines] == per_agent
+        assert raster.title == f"Broadcasts ({mine.num_rows} in all)"
+        assert mine.num_rows > 0
