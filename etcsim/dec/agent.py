@@ -350,10 +350,10 @@ class DecTracker(_Copies, PassiveDefaults):
         componentwise; Type II: e_gamma' = -k_gamma e_gamma + e_p-hat^T R^T r'(gamma) (6.61),
         gamma' = omega_d + e_gamma; Type I: gamma' = omega_d, e_gamma' = 0.
         """
-        # NOTE: inlined in plain floats, not written with the numpy functions of `control`,
-        # `kinematics` and `coordination`, for performance reasons: the solver calls it at every
-        # stage of every step, and tools/bench/dec.py holds S2D-3, S3D-3, E2D-3 and E3D-3 to
-        # their wall-time goals. tests/dec/test_pinned.py pins it to those functions to 1e-12.
+        # NOTE: inlined in plain floats, not written with numpy formulas, for performance
+        # reasons: the solver calls it at every stage of every step, and tools/bench/dec.py
+        # holds S2D-3, S3D-3, E2D-3 and E3D-3 to their wall-time goals. tests/dec/test_pinned.py
+        # pins it to the plain formulas of tests/dec/reference.py to 1e-12.
         law, dot = self.law, self._dot
         zl = z.tolist()
         rows, cols = self._frame(zl)

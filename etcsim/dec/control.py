@@ -11,16 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["input_matrix", "kinematic_law", "position_error", "right_inverse", "skew"]
-
-
-def skew(omega) -> np.ndarray:
-    """S(omega) with S(omega) a = omega x a in 3-D; [[0, -w], [w, 0]] for a scalar yaw rate."""
-    if np.ndim(omega) == 0:
-        w = float(omega)
-        return np.array([[0.0, -w], [w, 0.0]])
-    w1, w2, w3 = np.asarray(omega, dtype=float)
-    return np.array([[0.0, -w3, w2], [w3, 0.0, -w1], [-w2, w1, 0.0]])
+__all__ = ["input_matrix", "right_inverse"]
 
 
 def input_matrix(epsilon) -> np.ndarray:
@@ -46,34 +37,3 @@ def input_matrix(epsilon) -> np.ndarray:
 def right_inverse(delta: np.ndarray) -> np.ndarray:
     """Delta-bar = Delta^T (Delta Delta^T)^-1 (spec 06 §3.2); Delta^-1 in 2-D."""
     return np.linalg.solve(delta @ delta.T, delta).T
-
-
-def position_error(rotation, p, r_gamma, q, epsilon) -> np.ndarray:
-    """e_p = R^T (p - r(gamma) - q) - epsilon (6.19), (6.59): with q-hat it is e_p-hat."""
-    rotation = np.asarray(rotation, dtype=float)
-    return rotation.T @ (np.asarray(p) - np.asarray(r_gamma) - np.asarray(q)) - np.asarray(epsilon)
-
-
-def kinematic_law(delta_bar, rotation, tangent, omega_d, v_hat, e_p, k_p) -> np.ndarray:
-    """u = Delta-bar (R^T (r'(gamma) omega_d + v-hat) - K_p e_p) ((6.25), (6.29), (6.50)).
-
-    Parameters
-    ----------
-    delta_bar : ndarray, shape (m, d)
-        Right inverse of Delta.
-    rotation : ndarray, shape (d, d)
-        R, body to inertial.
-    tangent : ndarray, shape (d,)
-        r'(gamma).
-    omega_d : float
-        Desired path speed bar-omega + v_c (6.45).
-    v_hat : ndarray, shape (d,)
-        Estimated target velocity.
-    e_p : ndarray, shape (d,)
-        Estimated position error e_p-hat.
-    k_p : ndarray, shape (d, d)
-        Positive definite gain.
-    """
-    rotation = np.asarray(rotation, dtype=float)
-    feed = rotation.T @ (np.asarray(tangent) * omega_d + np.asarray(v_hat))
-    return np.asarray(delta_bar) @ (feed - np.asarray(k_p) @ np.asarray(e_p))

@@ -6,29 +6,15 @@ u = [v1, omega_3]. The 3-D attitude is a rotation matrix, which avoids the Euler
 singularity at theta = +-pi/2: the simulator integrates its nine entries with the rest of the
 state, R' = R S(omega) inlined in `etcsim.dec.agent.DecTracker.derivative`, and
 re-orthonormalises it (`reorthonormalise`) at every hook (spec 06 §1.1 ASSUMPTION).
-`rotation_2d`, `position_rate` and `attitude_step` (Rodrigues' formula for a body rate held over
-a step) are the formulas that tests/dec/test_pinned.py holds that inlined path to.
+The plain formulas (R(psi), p' = R [v1, 0, 0]^T, Rodrigues' step) that the inlined path is held
+to live in tests/dec/reference.py.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from etcsim.dec.control import skew
-
-__all__ = ["attitude_step", "position_rate", "reorthonormalise", "rotation_2d"]
-
-
-def rotation_2d(psi: float) -> np.ndarray:
-    """R(psi) of Remark 6.1, body to inertial."""
-    c, s = np.cos(psi), np.sin(psi)
-    return np.array([[c, -s], [s, c]])
-
-
-def position_rate(rotation: np.ndarray, v1: float) -> np.ndarray:
-    """p' = R [v1, 0(, 0)]^T (6.1): the surge speed along the body's first axis."""
-    rotation = np.asarray(rotation, dtype=float)
-    return rotation[:, 0] * v1
+__all__ = ["reorthonormalise"]
 
 
 def reorthonormalise(rotation: np.ndarray) -> np.ndarray:
@@ -37,25 +23,3 @@ def reorthonormalise(rotation: np.ndarray) -> np.ndarray:
     if np.linalg.det(u @ vt) < 0:
         u[:, -1] = -u[:, -1]
     return u @ vt
-
-
-def attitude_step(rotation: np.ndarray, omega, h: float) -> np.ndarray:
-    """R(t + h) = R(t) exp(h S(omega)) for a body rate held over h (Rodrigues), re-orthonormalised.
-
-    Parameters
-    ----------
-    rotation : ndarray, shape (3, 3)
-        R(t).
-    omega : array_like, shape (3,)
-        Body angular velocity [omega_1, omega_2, omega_3] (roll, pitch, yaw rates), rad/s.
-    h : float
-        Step, s.
-    """
-    w = np.asarray(omega, dtype=float) * h
-    angle = float(np.linalg.norm(w))
-    k = skew(w)
-    if angle < 1e-12:
-        step = np.eye(3) + k
-    else:
-        step = np.eye(3) + np.sin(angle) / angle * k + (1 - np.cos(angle)) / angle**2 * (k @ k)
-    return reorthonormalise(np.asarray(rotation, dtype=float) @ step)

@@ -73,7 +73,3 @@ class StCurve:
         """(r(gamma), r'(gamma)) of one scalar gamma as lists of floats (the fast path of the
         trackers' right-hand side)."""
         return self._terms(float(gamma), math.cos, math.sin)
-
-    def desired(self, gamma: float, q: np.ndarray) -> np.ndarray:
-        """p_d = r(gamma) + q (6.36), with q the target's (estimated) position."""
-        return self.position(gamma) + np.asarray(q, dtype=float)

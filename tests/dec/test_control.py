@@ -4,14 +4,9 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from etcsim.dec.control import (
-    input_matrix,
-    kinematic_law,
-    position_error,
-    right_inverse,
-    skew,
-)
+from etcsim.dec.control import input_matrix, right_inverse
 from etcsim.dec.st_curves import StCurve
+from tests.dec.reference import desired, kinematic_law, position_error, skew
 
 
 def test_u2_delta_values_and_right_inverse():
@@ -66,7 +61,7 @@ def test_st_curve_tangent_is_the_derivative(curve):
         assert np.allclose(curve.tangent(gamma), fd, atol=1e-8)
     if curve.dim == 3:
         assert curve.position(0.0)[2] == pytest.approx(2.0 * np.sin(2 * np.pi / 3))
-    assert np.allclose(curve.desired(0.3, [1.0] * curve.dim), curve.position(0.3) + 1.0)
+    assert np.allclose(desired(curve, 0.3, [1.0] * curve.dim), curve.position(0.3) + 1.0)
 
 
 def test_st_curve_refuses_bad_parameters():

@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from etcsim.dec.coordination import (
+from etcsim.engine.topology import Topology
+from tests.dec.reference import (
     correction_rate,
     correction_speed,
     disagreement,
     extrapolate,
 )
-from etcsim.engine.topology import Topology
 
 # The directed 3-cycle 1 -> 2 -> 3 -> 1 (spec 06 §1.4): N_in(1) = {3}, N_in(2) = {1}, N_in(3) = {2}.
 IN = {0: [2], 1: [0], 2: [1]}

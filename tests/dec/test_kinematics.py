@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from etcsim.dec.control import skew
-from etcsim.dec.kinematics import attitude_step, position_rate, reorthonormalise, rotation_2d
+from etcsim.dec.kinematics import reorthonormalise
+from tests.dec.reference import attitude_step, position_rate, rotation_2d, skew
 
 
 def test_rodrigues_step_is_the_matrix_exponential(rng):

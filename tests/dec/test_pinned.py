@@ -11,12 +11,22 @@ import pytest
 from scipy.linalg import expm
 
 from etcsim.dec.agent import Coordination, DecTracker, TrackingLaw
-from etcsim.dec.control import input_matrix, kinematic_law, position_error, right_inverse, skew
-from etcsim.dec.coordination import correction_speed, extrapolate
+from etcsim.dec.control import input_matrix, right_inverse
 from etcsim.dec.dekf import DekfSettings
-from etcsim.dec.kinematics import attitude_step, position_rate, reorthonormalise, rotation_2d
+from etcsim.dec.kinematics import reorthonormalise
 from etcsim.dec.st_curves import StCurve
 from etcsim.estimation.gaussian import Estimate
+from tests.dec.reference import (
+    attitude_step,
+    correction_speed,
+    desired,
+    extrapolate,
+    kinematic_law,
+    position_error,
+    position_rate,
+    rotation_2d,
+    skew,
+)
 
 TOL = 1e-12
 STATES = 200
@@ -84,7 +94,7 @@ def _reference(tracker: DecTracker, t: float, z: np.ndarray) -> dict[str, np.nda
     r, tangent = law.curve.position(gamma), law.curve.tangent(gamma)
     e_p = position_error(rotation, p, r, q_hat, law.epsilon)
     np.testing.assert_allclose(
-        e_p, rotation.T @ (p - law.curve.desired(gamma, q_hat)) - law.epsilon, rtol=TOL, atol=TOL
+        e_p, rotation.T @ (p - desired(law.curve, gamma, q_hat)) - law.epsilon, rtol=TOL, atol=TOL
     )
     u = kinematic_law(law.delta_bar, rotation, tangent, omega_d, v_hat, e_p, law.k_p)
     raw = u
