@@ -14,6 +14,7 @@ import pytest
 from etcsim import cli
 from etcsim.cpf.mpc import PathFollowerMpc
 from etcsim.interrupts import call_interruptibly
+from etcsim.threads import THREAD_VARIABLES
 from tests.conftest import SCENARIOS
 
 
@@ -98,12 +99,16 @@ def test_ctrl_c_on_a_long_consensus_run_is_one_line(tmp_path):
     line on stderr, no traceback."""
     out = tmp_path / "run"
     args = ["run", str(SCENARIOS / "consensus_six_agents.yaml"), "--out", str(out)]
+    # The child runs in a user's default environment: without the thread variables the test
+    # processes set for themselves (tests/conftest.py).
+    env = {k: v for k, v in os.environ.items() if k not in THREAD_VARIABLES}
     for delay in np.linspace(1.0, 2.8, 10):
         proc = subprocess.Popen(
             [sys.executable, "-m", "etcsim", *args, "--set", "horizon=10000"],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
+            env=env,
         )
         time.sleep(delay)
         proc.send_signal(signal.SIGINT)
