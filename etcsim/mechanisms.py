@@ -276,43 +276,17 @@ def _discover() -> tuple[MechanismEntry, ...]:
     return tuple(entries)
 
 
-class _Registry(Mapping):
+class _Registry(plugins.Registry):
     """The working models by name, built-in first, plug-ins found on first use."""
 
-    def __init__(self) -> None:
-        self._entries: tuple[MechanismEntry, ...] | None = None
-        self._working: dict[str, Any] = {}
+    def _discover(self) -> tuple[MechanismEntry, ...]:
+        return _discover()
 
-    def entries(self) -> tuple[MechanismEntry, ...]:
-        """Every entry, broken plug-ins included; discovers the plug-ins on the first call."""
-        if self._entries is None:
-            self._entries = _discover()
-            self._working = {e.name: e.mechanism for e in self._entries if e.error is None}
-        return self._entries
-
-    def __getitem__(self, name: str) -> Any:
-        if name in BUILTIN_MECHANISMS:  # no plug-in may take a built-in name: no need to look
-            return BUILTIN_MECHANISMS[name]
-        self.entries()
-        return self._working[name]
-
-    def __contains__(self, name: object) -> bool:
-        return name in BUILTIN_MECHANISMS or name in self._names()
-
-    def _names(self) -> dict[str, Any]:
-        self.entries()
-        return self._working
-
-    def __iter__(self) -> Iterator[str]:
-        self.entries()
-        return iter(self._working)
-
-    def __len__(self) -> int:
-        self.entries()
-        return len(self._working)
+    def _value(self, entry: MechanismEntry) -> Any:
+        return entry.mechanism
 
 
-MECHANISMS = _Registry()
+MECHANISMS = _Registry(BUILTIN_MECHANISMS)
 """The mechanisms by ``model:`` name: `BUILTIN_MECHANISMS`, then the working plug-ins."""
 
 

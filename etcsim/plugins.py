@@ -7,10 +7,11 @@ The mechanism registry (`etcsim.mechanisms`) and the channel model families
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from importlib import metadata
 from typing import Any
 
-__all__ = ["load", "origin", "where"]
+__all__ = ["Registry", "load", "origin", "where"]
 
 
 def origin(entry_point: metadata.EntryPoint) -> str:
@@ -38,3 +39,50 @@ def load(entry_point: metadata.EntryPoint) -> tuple[Any, str | None]:
     except Exception as exc:
         first = str(exc).splitlines()[0] if str(exc) else ""
         return None, f"{type(exc).__name__}: {first}" if first else type(exc).__name__
+
+
+class Registry(Mapping):
+    """Working entries by name: the built-ins first, plug-ins discovered on first need.
+
+    A subclass gives `_discover` (every entry, broken plug-ins included, each with ``name``
+    and ``error``) and `_value` (what a working entry maps to). No plug-in may take a built-in
+    name, so a built-in is served without looking for plug-ins.
+    """
+
+    def __init__(self, builtins: Mapping[str, Any]) -> None:
+        self.builtins = builtins
+        self._entries: tuple | None = None
+        self._working: dict[str, Any] = {}
+
+    def _discover(self) -> tuple:
+        raise NotImplementedError
+
+    def _value(self, entry) -> Any:
+        raise NotImplementedError
+
+    def entries(self) -> tuple:
+        """Every entry, broken plug-ins included; discovers the plug-ins on the first call."""
+        if self._entries is None:
+            self._entries = self._discover()
+            self._working = {e.name: self._value(e) for e in self._entries if e.error is None}
+        return self._entries
+
+    def __getitem__(self, name: str) -> Any:
+        if name in self.builtins:
+            return self.builtins[name]
+        self.entries()
+        return self._working[name]
+
+    def __contains__(self, name: object) -> bool:
+        if name in self.builtins:
+            return True
+        self.entries()
+        return name in self._working
+
+    def __iter__(self) -> Iterator[str]:
+        self.entries()
+        return iter(self._working)
+
+    def __len__(self) -> int:
+        self.entries()
+        return len(self._working)

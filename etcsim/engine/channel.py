@@ -44,7 +44,7 @@ line saying why, which a scenario naming it gets too.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import metadata
 from types import MappingProxyType
@@ -366,7 +366,7 @@ class ChannelModelEntry:
     error: str | None = None
 
 
-class _Family(Mapping):
+class _Family(plugins.Registry):
     """The working models of one family by name: built-in first, plug-ins found on first need.
 
     Parameters
@@ -382,24 +382,22 @@ class _Family(Mapping):
     """
 
     def __init__(self, family: str, method: str, group: str, builtins: Mapping[str, type]):
-        self.family, self.method, self.group, self.builtins = family, method, group, builtins
-        self._entries: tuple[ChannelModelEntry, ...] | None = None
-        self._working: dict[str, type] = {}
+        super().__init__(builtins)
+        self.family, self.method, self.group = family, method, group
 
-    def entries(self) -> tuple[ChannelModelEntry, ...]:
-        """Every entry, broken plug-ins included; discovers the plug-ins on the first call."""
-        if self._entries is None:
-            entries = [
-                ChannelModelEntry(self.family, n, "built-in", c) for n, c in self.builtins.items()
-            ]
-            names = set(self.builtins)
-            for entry_point in metadata.entry_points(group=self.group):
-                entry = self._plugin(entry_point, names)
-                names |= {entry.name} if entry.error is None else set()
-                entries.append(entry)
-            self._entries = tuple(entries)
-            self._working = {e.name: e.cls for e in self._entries if e.error is None}
-        return self._entries
+    def _discover(self) -> tuple[ChannelModelEntry, ...]:
+        entries = [
+            ChannelModelEntry(self.family, n, "built-in", c) for n, c in self.builtins.items()
+        ]
+        names = set(self.builtins)
+        for entry_point in metadata.entry_points(group=self.group):
+            entry = self._plugin(entry_point, names)
+            names |= {entry.name} if entry.error is None else set()
+            entries.append(entry)
+        return tuple(entries)
+
+    def _value(self, entry: ChannelModelEntry) -> type:
+        return entry.cls
 
     def _plugin(self, entry_point: metadata.EntryPoint, names: set[str]) -> ChannelModelEntry:
         """Load one entry point; `names` are the model names of the family already in use."""
@@ -435,26 +433,6 @@ class _Family(Mapping):
             return None
         broken = [e.error for e in self.entries() if e.error and e.name == name]
         return broken[0] if broken else None
-
-    def __getitem__(self, name: str) -> type:
-        if name in self.builtins:  # no plug-in may take a built-in name: no need to look
-            return self.builtins[name]
-        self.entries()
-        return self._working[name]
-
-    def __contains__(self, name: object) -> bool:
-        if name in self.builtins:
-            return True
-        self.entries()
-        return name in self._working
-
-    def __iter__(self) -> Iterator[str]:
-        self.entries()
-        return iter(self._working)
-
-    def __len__(self) -> int:
-        self.entries()
-        return len(self._working)
 
 
 DELAY_MODELS = _Family("delay", "sample", DELAY_GROUP, BUILTIN_DELAYS)
