@@ -201,15 +201,30 @@ def _cmd_info(args) -> int:
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
-    width = max(map(len, report), default=0)
-    for key, value in report.items():
+    rows = _info_rows(report)
+    width = max((len(key) for key, _ in rows), default=0)
+    for key, value in rows:
         text = _info_text(value).replace("\n", "\n" + " " * (width + 2))
         print(f"{key:<{width}}  {text}")
     return 0
 
 
+def _info_rows(report: dict, prefix: str = "") -> list[tuple[str, object]]:
+    """The (key, value) rows of an info report: a dict that holds dicts opens into dotted keys
+    (``network.kinds.gamma``), a dict of plain values stays one row."""
+    rows = []
+    for key, value in report.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and any(isinstance(v, dict) for v in value.values()):
+            rows.extend(_info_rows(value, name + "."))
+        else:
+            rows.append((name, value))
+    return rows
+
+
 def _info_text(value) -> str:
-    """One value of an info report: numbers to 6 digits, matrices as numpy prints them."""
+    """One value of an info report: numbers to 6 digits, matrices as numpy prints them, words
+    joined by semicolons, an undefined value as ``null``."""
     import numpy as np
 
     if isinstance(value, bool):
@@ -219,6 +234,10 @@ def _info_text(value) -> str:
     if isinstance(value, dict):
         width = {k: 11 if isinstance(v, float) else 0 for k, v in value.items()}
         return "  ".join(f"{k} {_info_text(v):>{width[k]}}" for k, v in value.items())
+    if value is None:
+        return "null"
+    if isinstance(value, list) and all(isinstance(v, str) for v in value):
+        return "; ".join(value) if value else "none"
     if isinstance(value, list):
         with np.printoptions(precision=6, linewidth=100):
             return str(np.array(value))

@@ -41,6 +41,7 @@ import os
 import shutil
 from pathlib import Path
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from etcsim import __version__
@@ -49,7 +50,7 @@ from etcsim.mechanisms import MECHANISMS
 from etcsim.runner import RunResult, simulate
 from etcsim.scenario.loader import dump_scenario
 
-__all__ = ["MARKER", "check_out", "draw_figures", "recover", "write_run"]
+__all__ = ["MARKER", "check_out", "draw_figures", "recover", "write_run", "write_table"]
 
 MARKER = ".etcsim-run"
 """The file every run folder carries; it says the folder is etcsim's to replace."""
@@ -99,11 +100,11 @@ def write_run(result: RunResult, out: Path, *, plot: bool = False) -> Path:
         marker = {"etcsim": __version__, "format": _FORMAT}
         (tmp / MARKER).write_text(json.dumps(marker) + "\n")
         (tmp / "scenario.resolved.yaml").write_text(dump_scenario(result.scenario))
-        pq.write_table(result.events, tmp / "events.parquet")
-        pq.write_table(result.signals, tmp / "signals.parquet")
+        write_table(result.events, tmp / "events.parquet")
+        write_table(result.signals, tmp / "signals.parquet")
         if result.scenario.output.estimates:
-            pq.write_table(result.estimates, tmp / "estimates.parquet")
-        pq.write_table(result.records, tmp / "records.parquet")
+            write_table(result.estimates, tmp / "estimates.parquet")
+        write_table(result.records, tmp / "records.parquet")
         if plot:
             figures = tmp / "figures"
             figures.mkdir()
@@ -114,6 +115,23 @@ def write_run(result: RunResult, out: Path, *, plot: bool = False) -> Path:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+ROW_GROUP = 8192
+"""Rows per Parquet row group: the writer holds one group's pages at a time."""
+
+
+def write_table(table: pa.Table, path: Path) -> None:
+    """Write `table` as Parquet in row groups of `ROW_GROUP` rows, dictionary-encoding only
+    the columns that are not floats.
+
+    A float column of a simulation rarely repeats a value, so a dictionary only costs: its hash
+    table took three times the column's size while writing, and the pages fell back to plain
+    encoding anyway. The 10 MB signals table of 1500 s of ``dec_2d_3`` peaked 37 MB above
+    itself while written in one group with dictionaries, 8.2 MB without them, 2.2 MB in groups.
+    """
+    keys = [f.name for f in table.schema if not pa.types.is_floating(f.type)]
+    pq.write_table(table, path, row_group_size=ROW_GROUP, use_dictionary=keys)
 
 
 def _alive(pid: int) -> bool:

@@ -311,7 +311,34 @@ class _Cpf:
             if spread > range_max:
                 reasons.append(f"vehicles {spread:.4g} m apart at t = 0 > range_max {range_max:g}")
         block["theorem_3_3"] = {"holds": not reasons, "reasons": reasons}
+        block["lemma_3_2"] = self._lemma_3_2(scenario, block)
         return block
+
+    def _lemma_3_2(self, scenario, block: dict) -> dict:
+        r"""Lemma 3.2's receiver-error bound (3.37) with the MAC's age bound as
+        :math:`\bar\Delta` (spec 07 §11.2): the rate factor ``b`` (:math:`v_{d,\max} -
+        v_{d,\min} + k_{\max}` for ``coordination``, :math:`v_{\max} + v_{d,\max}` for the
+        full loop, spec 03 §3.4), ``bound`` :math:`\bar\eta + b\bar\Delta` with
+        :math:`\bar\eta = \sup_{[0, t_{end}]}\eta`, the window version ``bound_final``
+        :math:`\eta(\max(t_{end} - \bar\Delta, 0)) + b\bar\Delta` and the per-vehicle
+        ``sigma`` (3.38); None where an age bound is undefined."""
+        p = scenario.params
+        speed = desired_speed(scenario)
+        if self.full:
+            b = p.mpc.v_gamma_max + speed.v_max
+        else:
+            b = speed.v_max - speed.v_min + p.coordination.k_c
+        eta_bar = p.threshold.upper
+
+        def bound(delay: float | None, eta: float = eta_bar) -> float | None:
+            return None if delay is None else eta + b * delay
+
+        delay = block["delay_bound"]
+        final = None
+        if delay is not None:
+            final = bound(delay, float(p.threshold(max(scenario.horizon - delay, 0.0))))
+        sigma = {i: bound(row.get("delay_bound", delay)) for i, row in block["agents"].items()}
+        return {"b": b, "bound": bound(delay), "bound_final": final, "sigma": sigma}
 
     def behaviours(self, scenario, topology, topologies, seeds):
         """Vehicles (or coordination agents), each with its own solver built here, in the worker."""

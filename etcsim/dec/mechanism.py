@@ -56,6 +56,7 @@ from etcsim.estimation.gaussian import Estimate
 from etcsim.estimation.motion import substep_noise, transition
 from etcsim.estimation.trajectories import TrajectorySpec
 from etcsim.mechanisms import RunTables
+from etcsim.network import MessageSpec
 from etcsim.triggers import ExpDecayThreshold
 
 __all__ = ["DEC", "DEC_COORDINATION", "DecParams"]
@@ -407,6 +408,26 @@ class _Dec:
         if p.coordination.mode == "periodic":
             periods["dec.coordination.period"] = p.coordination.period
         return periods
+
+    def messages(self, scenario) -> dict[str, MessageSpec]:
+        """``dekf``: the information pair, n + n(n + 1)/2 numbers for a target state of n =
+        2 x dimension (z-tilde and the upper triangle of Omega-tilde; the epoch is the stamp's);
+        at most one per epoch, one every epoch when periodic. ``coord``: gamma and gamma' when
+        periodic, gamma alone when event-triggered (receivers extrapolate with bar-omega, spec
+        06 §6.2). Spec 07 §2.2."""
+        p = scenario.params
+        kinds = {}
+        if self.full and p.dekf is not None:  # `check` refuses a dec scenario without dekf
+            n = 2 * len(p.trackers[0].p)
+            period = p.dekf.period
+            every = period if p.dekf.mode == "periodic" else None
+            kinds["dekf"] = MessageSpec(n + n * (n + 1) // 2, period=every, min_interval=period)
+        c = p.coordination
+        if c.mode == "periodic":
+            kinds["coord"] = MessageSpec(2, period=c.period)
+        elif c.mode == "etc":
+            kinds["coord"] = MessageSpec(1)
+        return kinds
 
     def _coordination(self, scenario) -> Coordination:
         c = scenario.params.coordination

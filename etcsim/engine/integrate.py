@@ -358,6 +358,7 @@ class OdePropagator(Propagator):
     ) -> None:
         self.fun, self.method = fun, method
         self.rtol, self.atol, self.max_step = rtol, atol, max_step
+        self._work = _LsodaWork()
 
     def _propagate_impl(self, seg: Segment, z0: np.ndarray) -> None:
         # A non-finite right-hand side is reported as a SolverError, not as floating-point
@@ -379,6 +380,7 @@ class OdePropagator(Propagator):
             if check is None or check.t_bad is None:
                 raise
             raise SolverError(check.t_bad, method, _NON_FINITE) from None
+        self._work.adopt(solver)
         if check is None and not np.isfinite(solver.f).all():
             raise SolverError(t0, method, _NON_FINITE)
         rk = method in ("RK45", "RK23")
@@ -411,21 +413,48 @@ class OdePropagator(Propagator):
             times.append(solver.t)
         seg.evaluate = integrate.OdeSolution(times, interpolants)
         seg.stats.nfev += solver.nfev
-        _release_lsoda(solver)
+        self._work.give_back(solver)
 
 
-def _release_lsoda(solver) -> None:
-    """Free the work arrays of a finished LSODA solver.
+class _LsodaWork:
+    """The work arrays of finished LSODA solvers, handed on to new ones.
 
     NOTE: scipy 1.17's C LSODA keeps one reference to ``rwork`` and ``iwork`` per step, so the
-    arrays outlive the solver: two per segment, most of the memory of a long run of short
-    segments. The dense outputs hold copies, so the buffers can go.
+    arrays of every solver outlive it: two per segment, most of the memory of a long run of
+    short segments (20 MB in 1500 s of ``dec_2d_3``), and still 110 bytes of array headers
+    per segment with their buffers freed. A new solver takes the arrays of a finished one of
+    the same sizes, its own initial work values copied in before its first step, so the
+    stray references pile up on one pair of arrays per size. Solvers of other methods pass.
     """
-    integrator = getattr(getattr(solver, "_lsoda_solver", None), "_integrator", None)
-    for name in ("rwork", "iwork"):
-        work = getattr(integrator, name, None)
-        if isinstance(work, np.ndarray) and work.flags.owndata:
-            work.resize(0, refcheck=False)
+
+    def __init__(self) -> None:
+        self._free: dict[tuple[int, int], list[tuple[np.ndarray, np.ndarray]]] = {}
+
+    @staticmethod
+    def _integrator(solver):
+        return getattr(getattr(solver, "_lsoda_solver", None), "_integrator", None)
+
+    def adopt(self, solver) -> None:
+        """Give the new `solver` (no step taken yet) a finished solver's arrays."""
+        integrator = self._integrator(solver)
+        if integrator is None:
+            return
+        args = integrator.call_args
+        if args[4] is not integrator.rwork or args[5] is not integrator.iwork:
+            return  # not the layout of scipy's lsoda wrapper this was written against
+        free = self._free.get((integrator.rwork.size, integrator.iwork.size))
+        if free:
+            rwork, iwork = free.pop()
+            rwork[:], iwork[:] = integrator.rwork, integrator.iwork
+            integrator.rwork, integrator.iwork = rwork, iwork
+            args[4], args[5] = rwork, iwork
+
+    def give_back(self, solver) -> None:
+        """Take the arrays of the finished `solver` (its dense outputs hold copies)."""
+        integrator = self._integrator(solver)
+        if integrator is not None:
+            key = (integrator.rwork.size, integrator.iwork.size)
+            self._free.setdefault(key, []).append((integrator.rwork, integrator.iwork))
 
 
 def _at_checks(dense, times: np.ndarray, rk: bool) -> np.ndarray:

@@ -51,6 +51,7 @@ from etcsim.engine.agent import Priority, Wake
 from etcsim.engine.channel import ChannelSpec, Delivery, Drop, Message
 from etcsim.errors import SchedulingError
 from etcsim.network.acoustic import AcousticLoss, received_level, sir_db
+from etcsim.network.info import network_info
 from etcsim.network.mac import (
     EPS_T,
     TdmaSpec,
@@ -69,7 +70,7 @@ from etcsim.network.range_table import RangeTableLoss
 from etcsim.network.sizes import MessageSpec, check_sizes, message_bits
 from etcsim.network.summary import network_summary
 
-__all__ = ["Medium", "delay_bound", "delay_bounds", "network_problems"]
+__all__ = ["Medium", "delay_bound", "delay_bounds", "load_problem", "network_problems"]
 
 
 # --- pure functions: bounds and validation ------------------------------------------------
@@ -233,6 +234,41 @@ def network_problems(
         if problem is not None:
             violations.append(("channel.mac.guard", problem))
     return errors, violations
+
+
+def load_problem(
+    channel: ChannelSpec, declared: Mapping[str, MessageSpec], senders: Iterable[int]
+) -> str | None:
+    """The load check of spec 07 §11.2 as one line: the agent whose airtime demand (its kinds
+    with a ``period`` or ``min_interval``) most exceeds its share of the medium, or None when
+    every agent's fits (load <= 1) or nothing declares a rate.
+
+    What an overload means is said with the queue policy: ``fifo`` queues grow,
+    ``newest_per_kind`` supersedes a fraction 1 - 1/load; a demand from a ``min_interval`` kind
+    is a worst case.
+    """
+    tau_min, tau_max, _ = delay_bounds(channel)
+    bits = {k: message_bits(k, declared, channel.encoding, channel.sizes, None) for k in declared}
+    mac, phy, policy = channel.mac, channel.phy, channel.queue.policy
+    block = network_info(mac, phy, policy, bits, declared, senders, tau_min, tau_max)
+    rows = {i: row for i, row in block["agents"].items() if "load" in row}
+    if not rows:
+        return None
+    agent, row = max(rows.items(), key=lambda item: item[1]["load"])
+    load = row["load"]
+    if load <= 1.0:
+        return None
+    worst = any(declared[k].period is None and declared[k].min_interval for k in row["kinds"])
+    fate = (
+        "its queue grows"
+        if policy == "fifo"
+        else f"{1 - 1 / load:.3g} of its messages are superseded"
+    )
+    return (
+        f"expected the messages to fit the MAC, found agent {agent} offering "
+        f"{row['demand']:.3g} s of airtime per s against a capacity of {row['capacity']:.3g} "
+        f"(load {load:.3g}{', in the worst case' if worst else ''}): {fate}"
+    )
 
 
 def delay_bound(

@@ -16,6 +16,7 @@ rows alone, with neither a Python object per row nor a NaN for every pair that i
 
 from __future__ import annotations
 
+import math
 from array import array
 from collections import defaultdict
 from collections.abc import Mapping
@@ -163,9 +164,12 @@ class _EventRows:
         }
         self.valid = {f.name: bytearray() for f in schema if f.name not in self.strings}
         self.distinct: dict[str, dict[str, int]] = {name: {} for name in self.strings}
+        self._table: pa.Table | None = None
 
     def append(self, row: tuple) -> None:
         """One row, its values in the schema's order (None for a null)."""
+        if self._table is not None:
+            raise RuntimeError("an event appended after the event table was made")
         for name, value in zip(self.schema.names, row, strict=True):
             if name in self.strings:
                 codes = self.distinct[name]
@@ -176,17 +180,72 @@ class _EventRows:
                 self.values[name].append(0 if value is None else value)
 
     def table(self) -> pa.Table:
+        """The log, made once: a column without nulls wraps its buffer, the others are built
+        from theirs, each buffer released as its column is made."""
+        if self._table is None:
+            self._table = self._build()
+        return self._table
+
+    def _build(self) -> pa.Table:
         columns = {}
         for f in self.schema:
-            values = np.frombuffer(self.values[f.name], dtype=self.values[f.name].typecode)
+            buffer = self.values.pop(f.name)
+            values = np.frombuffer(buffer, dtype=buffer.typecode)
             if f.name in self.strings:
                 words = pa.array(list(self.distinct[f.name]), pa.string())
                 columns[f.name] = pc.take(words, pa.array(values, mask=values < 0))
             else:
-                valid = np.frombuffer(self.valid[f.name], dtype=bool)
+                valid = np.frombuffer(self.valid.pop(f.name), dtype=bool)
                 mask = None if valid.all() else ~valid
                 columns[f.name] = pa.array(values, f.type, mask=mask)
+            del buffer, values
         return pa.table(columns, schema=self.schema)
+
+
+class _RecordRows:
+    """Per-event records as columns: t, agent and hook codes, and one float buffer per value
+    column, a column's earlier rows NaN when it first appears and NaN in every row that lacks
+    it. A record costs its numbers, not a dictionary of arrays (a DEKF epoch's 25 values held
+    as its dictionary took ten times their bytes)."""
+
+    def __init__(self) -> None:
+        self.t, self.agent, self.hook = array("d"), array("i"), array("i")
+        self.hooks: dict[str, int] = {}
+        self.columns: dict[str, array] = {}
+        self._table: pa.Table | None = None
+
+    def append(self, t: float, agent: int, hook: str, values) -> None:
+        """One record of 0-based `agent`: {name: scalar or vector} at `t`."""
+        if self._table is not None:
+            raise RuntimeError("a record appended after the records table was made")
+        rows = len(self.t)
+        self.t.append(t)
+        self.agent.append(agent + 1)
+        self.hook.append(self.hooks.setdefault(hook, len(self.hooks)))
+        flat = dict(pair for key, value in values.items() for pair in _flatten(key, value))
+        for name, column in self.columns.items():
+            column.append(flat.pop(name, math.nan))
+        for name, v in flat.items():
+            column = self.columns[name] = array("d", [math.nan]) * rows
+            column.append(v)
+
+    def table(self) -> pa.Table:
+        """Every record in the order they happened, made once (the table takes the buffers)."""
+        if self._table is None:
+            self._table = self._build()
+        return self._table
+
+    def _build(self) -> pa.Table:
+        codes = np.frombuffer(self.hook, dtype=np.int32)
+        data = {
+            "t": pa.array(np.frombuffer(self.t), pa.float64()),
+            "agent": pa.array(np.frombuffer(self.agent, dtype=np.int32), pa.int32()),
+            "hook": pc.take(pa.array(list(self.hooks), pa.string()), pa.array(codes)),
+        }
+        while self.columns:
+            name = next(iter(self.columns))
+            data[name] = pa.array(np.frombuffer(self.columns.pop(name)), pa.float64())
+        return pa.table(data)
 
 
 class _SignalRows:
@@ -248,7 +307,7 @@ class Trace:
         self._signals: dict[int, _SignalRows] = defaultdict(_SignalRows)
         self.counters: dict[str, int] = defaultdict(int)
         self.violations: list[tuple[float, int, str, float]] = []
-        self._records: list[tuple[float, int, str, Mapping[str, float | np.ndarray]]] = []
+        self._records = _RecordRows()
         self._signals_table: pa.Table | None = None
         self._estimates = _EstimateRows()
 
@@ -328,7 +387,7 @@ class Trace:
 
     def record(self, agent: int, t: float, hook: str, values) -> None:
         """Keep the per-event values a hook returned in its ``Reset.record``."""
-        self._records.append((float(t), agent, hook, values))
+        self._records.append(float(t), agent, hook, values)
 
     def sample(self, agent: int, t: np.ndarray, columns: dict[str, np.ndarray]) -> None:
         """Record signal columns (each shape (k,) or (k, d)) of `agent` at times `t` (k,)."""
@@ -352,19 +411,7 @@ class Trace:
 
         A vector value becomes columns ``name_1 .. name_d``; a value some records lack is NaN.
         """
-        rows = [
-            {name: v for key, value in values.items() for name, v in _flatten(key, value)}
-            for _, _, _, values in self._records
-        ]
-        names = list(dict.fromkeys(name for row in rows for name in row))
-        data = {
-            "t": pa.array([r[0] for r in self._records], pa.float64()),
-            "agent": pa.array([r[1] + 1 for r in self._records], pa.int32()),
-            "hook": pa.array([r[2] for r in self._records], pa.string()),
-        }
-        for name in names:
-            data[name] = pa.array([row.get(name, np.nan) for row in rows], pa.float64())
-        return pa.table(data)
+        return self._records.table()
 
     def estimates_table(self) -> pa.Table:
         """Estimates on the output grid, one row per (t, agent, neighbour), sorted in that order.

@@ -11,7 +11,7 @@ from typing import Any
 
 import yaml
 
-from etcsim.engine.network import network_problems
+from etcsim.engine.network import load_problem, network_problems
 from etcsim.engine.settings import MAX_SCAN_WINDOWS
 from etcsim.engine.simulation import SeedTree
 from etcsim.engine.topology import Topology
@@ -373,7 +373,9 @@ def _network_check(
     scenario: Scenario, mechanism, graphs: list[tuple[str, Topology]], file: str
 ) -> list[tuple[str, str]]:
     """The network rules of spec 07 §13 (`etcsim.engine.network.network_problems`); with
-    ``channel.mac.on_violation: warn`` a violation is a `ScenarioWarning` instead."""
+    ``channel.mac.on_violation: warn`` a violation is a `ScenarioWarning` instead. A valid
+    network whose demand exceeds its capacity (`etcsim.engine.network.load_problem`) is a
+    `ScenarioWarning` too: legal, and what a study of overload runs."""
     channel = scenario.channel
     declared = mechanism.messages(scenario) if hasattr(mechanism, "messages") else {}
     senders: set[int] = set()
@@ -390,6 +392,10 @@ def _network_check(
         mechanism.has_positions(scenario),
         scenario.model,
     )
+    if not errors and not violations and channel.network and declared:
+        overload = load_problem(channel, declared, senders)
+        if overload is not None:
+            warnings.warn(ScenarioWarning(file, "channel.mac", overload), stacklevel=2)
     if getattr(channel.mac, "on_violation", "error") == "warn":
         for key, message in violations:
             warnings.warn(ScenarioWarning(file, key, message), stacklevel=2)

@@ -127,7 +127,7 @@ def test_interrupted_write_keeps_the_previous_folder(tmp_run, monkeypatch):
     assert cli.main(args) == 0
     before = (tmp_run / "summary.json").read_bytes()
 
-    def broken(*_):
+    def broken(*_, **__):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(results.pq, "write_table", broken)
@@ -278,6 +278,20 @@ def test_info_plain_output_is_an_aligned_listing(capsys):
     row = next(line for line in lines if line.startswith("(3.24) k_c <= c_u / g_max (vehicle 1)"))
     assert row.split()[-4:] == ["margin", "-0.004", "holds", "no"]
     assert next(line for line in lines if line.startswith("C1.1 ")).endswith("0.02  holds yes")
+
+
+def test_info_lists_the_network_block_under_dotted_keys(capsys):
+    """Spec 07 §11.2: the ``network`` block reads ``network.<key>``, a nested block one level
+    deeper, each value in the one column."""
+    assert cli.main(["info", str(SCENARIOS / "cpf_delay_tdma.yaml")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = {line.split("  ")[0]: line.split("  ", 1)[1].strip() for line in lines}
+    assert rows["network.delay_bound"] == "23.6"
+    assert rows["network.lemma_3_2.bound"] == "1.757"
+    assert rows["network.theorem_3_3"] == "holds yes  reasons none"
+    assert rows["network.kinds.gamma"].split()[:4] == ["bits", "96", "frames", "1"]
+    assert rows["network.agents.3"].startswith("kinds gamma  owned_slots [2]")
+    assert len({line.index(rows[key]) for key, line in zip(rows, lines, strict=True)}) == 1
 
 
 def test_info_needs_a_model_with_info():

@@ -1,10 +1,13 @@
 """`info` of the CPF mechanisms: the solvability margins of spec 03 §2 and their verdicts."""
 
+import math
+
 import pytest
 
+from etcsim import cli
 from etcsim.errors import ScenarioError
 from etcsim.mechanisms import MECHANISMS
-from tests.conftest import scenario
+from tests.conftest import SCENARIOS, scenario
 
 K_C = "(3.24) k_c <= c_u / g_max (vehicle {})"
 
@@ -50,6 +53,31 @@ def test_info_reports_the_tdma_network():
     assert network["theorem_3_3"] == {"holds": True, "reasons": []}
 
 
+def test_info_lemma_3_2_with_the_age_bound():
+    """NET-INFO-1: b = v_max + v_d = 0.07 (cpf), bound 0.105 + 0.07 x 23.6, window version
+    0.005 + 0.1 exp(-0.2 x 57.4) + 1.652; the coordination model's b = k_c = 0.008, 0.2938."""
+    lemma = MECHANISMS["cpf"].info(scenario("cpf_delay_tdma"))["network"]["lemma_3_2"]
+    assert lemma["b"] == pytest.approx(0.07, rel=1e-9)
+    assert lemma["bound"] == pytest.approx(1.757, rel=1e-9)
+    final = 0.005 + 0.1 * math.exp(-0.2 * (81.0 - 23.6)) + 0.07 * 23.6
+    assert lemma["bound_final"] == pytest.approx(final, rel=1e-9)
+    assert lemma["bound_final"] == pytest.approx(1.6570010, abs=5e-8)
+    assert lemma["sigma"] == {str(i): pytest.approx(1.757, rel=1e-9) for i in range(1, 6)}
+    lemma = MECHANISMS["coordination"].info(scenario("cpf_delay_coordination_tdma"))["network"][
+        "lemma_3_2"
+    ]
+    assert lemma["b"] == pytest.approx(0.008, rel=1e-9)
+    assert lemma["bound"] == pytest.approx(0.2938, rel=1e-9)
+
+
+def test_info_lemma_3_2_is_undefined_without_an_age_bound():
+    lemma = MECHANISMS["cpf"].info(scenario("cpf_delay_tdma", "channel.queue.policy=fifo"))[
+        "network"
+    ]["lemma_3_2"]
+    assert lemma["bound"] is lemma["bound_final"] is None
+    assert set(lemma["sigma"].values()) == {None}
+
+
 def test_info_load_of_the_periodic_twin():
     """NET-INFO-2: 3.5 s of airtime per second against 3.6 s per 20 s cycle, load 19.444."""
     network = MECHANISMS["cpf"].info(scenario("cpf_delay_tdma_periodic"))["network"]
@@ -64,3 +92,26 @@ def test_info_theorem_3_3_fails_without_a_bound():
     ]
     assert network["delay_bound"] is None
     assert not network["theorem_3_3"]["holds"]
+
+
+@pytest.mark.parametrize(
+    ("policy", "fate"),
+    [("newest_per_kind", "0.949 of its messages are superseded"), ("fifo", "its queue grows")],
+)
+def test_validate_warns_when_the_demand_exceeds_the_capacity(capsys, policy, fate):
+    """Spec 07 §11.2's load check at validation: one warning line, exit status 0."""
+    path = SCENARIOS / "cpf_delay_tdma_periodic.yaml"
+    assert cli.main(["validate", str(path), "--set", f"channel.queue.policy={policy}"]) == 0
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        f"warning: {path}: channel.mac: expected the messages to fit the MAC, found agent 1 "
+        f"offering 3.5 s of airtime per s against a capacity of 0.18 (load 19.4): {fate}"
+    )
+
+
+def test_validate_is_silent_when_the_demand_fits(capsys):
+    """ETC declares no rate, and a 20 s period fits 3.6 s of window per 20 s cycle."""
+    for overrides in ([], ["--set", "cpf.comm={mode: periodic, period: 20.0}"]):
+        path = SCENARIOS / "cpf_delay_tdma.yaml"
+        assert cli.main(["validate", str(path), *overrides]) == 0
+        assert capsys.readouterr().err == ""

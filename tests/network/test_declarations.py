@@ -19,7 +19,14 @@ TABLE = [
     ("slap_sim1_a", "report", 256),
     ("slap_sim2_a", "report", 288),
     ("slap_sim1_a", "command", 480),
+    ("dec_2d_3", "dekf", 512),
+    ("dec_3d_3", "dekf", 928),
+    ("dec_2d_3", "coord", 128),
+    ("dec_2d_3_etc", "coord", 96),
+    ("dec_coordination_2d", "coord", 128),
 ]
+# The shipped dec_coordination_2d runs the oracle network, which sends nothing.
+OVERRIDES = {"dec_coordination_2d": ("dec.coordination.mode=periodic",)}
 
 
 def declared(name: str, *overrides: str):
@@ -30,7 +37,7 @@ def declared(name: str, *overrides: str):
 @pytest.mark.parametrize(("name", "kind", "bits"), TABLE, ids=[f"{n}-{k}" for n, k, _ in TABLE])
 def test_declared_sizes_are_the_table(name, kind, bits):
     """NET-SZ-1: B = 64 + 32 n from each model's declaration."""
-    _, kinds = declared(name)
+    _, kinds = declared(name, *OVERRIDES.get(name, ()))
     assert message_bits(kind, kinds, EncodingSpec(), {}, None) == bits
 
 
@@ -48,10 +55,15 @@ def test_periods_senders_and_keys():
     assert slap["report"].senders == (0, 1) and slap["report"].keys == 1
     assert (slap["command"].senders, slap["command"].keys) == ((2,), 2)
     assert slap["report"].period == slap["command"].period == 2.0
+    _, dec = declared("dec_2d_3")
+    assert (dec["dekf"].period, dec["dekf"].min_interval, dec["coord"].period) == (2.0, 2.0, 0.1)
+    _, etc = declared("dec_2d_3_etc")
+    assert (etc["dekf"].period, etc["dekf"].min_interval, etc["coord"].period) == (None, 2.0, None)
 
 
 def test_continuous_laws_send_nothing():
     assert declared("consensus_six_agents_continuous")[1] == {}
+    assert declared("dec_coordination_2d")[1] == {}
     assert declared("cpf_delay", "cpf.comm.mode=continuous")[1] == {}
 
 

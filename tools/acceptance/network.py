@@ -1,0 +1,230 @@
+"""Acceptance of the network layer over TDMA (spec 07 §12.1-§12.3): what ETC and periodic
+communication cost and buy on the same network.
+
+Runs through ``etcsim sweep`` (``etcsim run`` for a single point; the runs are deterministic:
+no loss model, fixed delays, so one point per setting):
+
+* the slot sweep of ``scenarios/cpf_delay_coordination_tdma.yaml`` (its ``sweep:`` block),
+  with the coordination model without a MAC at 0 s and 2 s delays beside it;
+* the bit-rate sweep at the tightest slot (``--zip channel.phy.bit_rate=80,...,1280 --zip
+  channel.mac.slot=3.9,...,0.9``, slot = airtime + guard);
+* the periodic twin of the coordination model (1 s broadcasts, 4 s slots) with
+  ``newest_per_kind`` and ``fifo``;
+* Mission A: ``cpf_delay`` (no MAC), ``cpf_delay_tdma`` and ``cpf_delay_tdma_periodic`` (its
+  policy sweep).
+
+For every point it reads the worst-case age bound and Lemma 3.2's bound from ``etcsim info
+--json`` of the point's resolved scenario, prints one table per study (the README's "Networks"
+section), checks the hard targets of NET-SC-1 and NET-SC-2 (staleness <= the age bound and
+receiver error <= the Lemma 3.2 bound at every ETC point over TDMA, no drops) and draws
+``tools/acceptance/figures/tdma_slot_sweep.png``. A sweep resumes: pass ``--fresh`` after the
+model changed.
+
+Usage::
+
+    python tools/acceptance/network.py [--out runs/acceptance_network] [--workers 2] [--fresh]
+
+Exit status 0 when every hard target holds, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pyarrow.parquet as pq
+
+ROOT = Path(__file__).resolve().parents[2]
+FIGURE = ROOT / "tools" / "acceptance" / "figures" / "tdma_slot_sweep.png"
+
+PERIODIC = ("--set", "cpf.comm={mode: periodic, period: 1.0}")
+# (study, label column, scenario, sweep arguments)
+STUDIES = [
+    ("coordination", "no MAC", "cpf_delay_coordination", ("--set", "channel.delay.value=0.0")),
+    ("coordination", "no MAC", "cpf_delay_coordination", ()),
+    ("coordination", "TDMA slot", "cpf_delay_coordination_tdma", None),
+    ("coordination", "periodic 1 s, TDMA 4 s", "cpf_delay_coordination_tdma", (
+        *PERIODIC, "--grid", "channel.queue.policy=newest_per_kind,fifo",
+    )),
+    ("bit rate", "bit rate", "cpf_delay_coordination_tdma", (
+        "--zip", "channel.phy.bit_rate=80,160,320,640,1280",
+        "--zip", "channel.mac.slot=3.9,2.3,1.5,1.1,0.9",
+    )),
+    ("Mission A", "no MAC", "cpf_delay", ()),
+    ("Mission A", "ETC, TDMA 4 s", "cpf_delay_tdma", ()),
+    ("Mission A", "periodic 1 s, TDMA 4 s", "cpf_delay_tdma_periodic", None),
+]  # fmt: skip
+
+
+@dataclass
+class Point:
+    study: str
+    label: str
+    folder: Path
+    summary: dict
+    bounds: dict
+
+    @property
+    def network(self) -> dict:
+        return self.summary.get("network", {}).get("totals", {})
+
+    @property
+    def etc(self) -> bool:
+        return "periodic" not in self.label
+
+
+def points(name: str, arguments: tuple[str, ...] | None, out: Path, workers: int) -> list[Path]:
+    """The run folders of `name` with `arguments`: ``etcsim sweep`` over the scenario's own
+    ``sweep:`` block (None) or over the ``--grid``/``--zip`` in `arguments` (the block
+    dropped); ``etcsim run`` of one point when `arguments` vary nothing."""
+    tag = "-".join(a.split("=")[0].split(".")[-1] for a in arguments or () if "=" in a)
+    folder = out / (f"{name}-{tag}" if tag else name)
+    scenario = str(ROOT / "scenarios" / f"{name}.yaml")
+    if arguments is not None and not {"--grid", "--zip"} & set(arguments):
+        command = [sys.executable, "-m", "etcsim", "run", scenario, "--out", str(folder)]
+        subprocess.run([*command, *arguments], check=True, stdout=subprocess.DEVNULL)
+        return [folder]
+    command = [sys.executable, "-m", "etcsim", "sweep", scenario, "--workers", str(workers)]
+    command += ["--out", str(folder)]
+    if arguments is not None:
+        command += ["--set", "sweep=null", *arguments]
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    table = pq.read_table(folder / "summary.parquet", columns=["point"]).to_pylist()
+    return [folder / "points" / row["point"] for row in table]
+
+
+def bounds(folder: Path) -> dict:
+    """``delay_bound`` and ``lemma_3_2.bound`` of the point's resolved scenario (``etcsim info``);
+    empty without a MAC."""
+    command = [sys.executable, "-m", "etcsim", "info", "--json"]
+    report = subprocess.run(
+        [*command, str(folder / "scenario.resolved.yaml")],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    network = json.loads(report.stdout).get("network")
+    if network is None:
+        return {}
+    return {"delay": network["delay_bound"], "error": network["lemma_3_2"]["bound"]}
+
+
+def setting(folder: Path, label: str) -> str:
+    """The point's label: its swept value read back from the resolved scenario."""
+    import yaml
+
+    scenario = yaml.safe_load((folder / "scenario.resolved.yaml").read_text())
+    channel = scenario["channel"]
+    if label == "TDMA slot":
+        return f"TDMA {channel['mac']['slot']:g} s"
+    if label == "bit rate":
+        return f"{channel['phy']['bit_rate']:g} bit/s, slot {channel['mac']['slot']:g} s"
+    if "mac" not in channel:
+        return f"{label}, {channel['delay'].get('value', 0.0):g} s"
+    if "periodic" in label:
+        return f"{label}, {channel['queue']['policy']}"
+    return label
+
+
+def cell(value, digits: int = 3) -> str:
+    if value is None:
+        return "–"
+    return f"{value:.{digits}g}" if isinstance(value, float) else str(value)
+
+
+def table(points: list[Point]) -> list[str]:
+    lines = [
+        "| network | broadcasts | transmissions | superseded | staleness max [s] | age bound [s] "
+        "| max receiver error | its bound | final spread | energy [J] |",
+        "|---" * 10 + "|",
+    ]
+    for p in points:
+        n, m = p.network, p.summary["metrics"]
+        row = [
+            p.label,
+            p.summary["totals"]["broadcasts"],
+            n.get("transmissions"),
+            n.get("superseded"),
+            n.get("staleness_max"),
+            p.bounds.get("delay"),
+            m["max_receiver_error"],
+            p.bounds.get("error"),
+            m["final_gamma_spread"],
+            n.get("energy_j"),
+        ]
+        lines.append("| " + " | ".join(cell(v, 4) for v in row) + " |")
+    return lines
+
+
+def failures(points: list[Point]) -> list[str]:
+    """NET-SC-1, NET-SC-2: every ETC point over TDMA within both bounds, and no drops."""
+    out = []
+    for p in points:
+        if not p.bounds or not p.etc:
+            continue
+        if p.network["staleness_max"] > p.bounds["delay"]:
+            out.append(f"{p.study}, {p.label}: staleness above the age bound")
+        if p.summary["metrics"]["max_receiver_error"] > p.bounds["error"]:
+            out.append(f"{p.study}, {p.label}: receiver error above Lemma 3.2's bound")
+        if p.summary["totals"]["drops"]:
+            out.append(f"{p.study}, {p.label}: drops")
+    return out
+
+
+def draw(points: list[Point]) -> None:
+    """Staleness and receiver error against their bounds over the slot sweep."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    swept = [p for p in points if p.label.startswith("TDMA ")]
+    slot = [float(p.label.split()[1]) for p in swept]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9.0, 3.6), layout="constrained")
+    left.plot(slot, [p.network["staleness_max"] for p in swept], "o-", label="measured")
+    left.plot(slot, [p.bounds["delay"] for p in swept], "k--", label=r"bound $\bar\Delta$")
+    left.set(xlabel="slot length [s]", ylabel="largest staleness [s]", title="age of what is held")
+    right.plot(slot, [p.summary["metrics"]["max_receiver_error"] for p in swept], "o-",
+               label="measured")  # fmt: skip
+    right.plot(slot, [p.bounds["error"] for p in swept], "k--",
+               label=r"Lemma 3.2: $\bar\eta + b\bar\Delta$")  # fmt: skip
+    right.set(xlabel="slot length [s]", ylabel=r"max $|\gamma_j - \hat\gamma_{ij}|$",
+              title="receiver error")  # fmt: skip
+    for ax in (left, right):
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.suptitle("Coordination of Mission A over a 5-slot FSK80 TDMA network (300 s)")
+    FIGURE.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(FIGURE, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "acceptance_network")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--fresh", action="store_true", help="delete earlier points first")
+    args = parser.parse_args(argv)
+    if args.fresh and args.out.exists():
+        shutil.rmtree(args.out)
+    found = []
+    for study, label, name, arguments in STUDIES:
+        for folder in points(name, arguments, args.out, args.workers):
+            summary = json.loads((folder / "summary.json").read_text())
+            found.append(Point(study, setting(folder, label), folder, summary, bounds(folder)))
+    for study in dict.fromkeys(p.study for p in found):
+        print(f"\n{study}\n")
+        print("\n".join(table([p for p in found if p.study == study])))
+    draw([p for p in found if p.study == "coordination"])
+    bad = failures(found)
+    print("\n" + ("\n".join(bad) if bad else "every hard target holds (NET-SC-1, NET-SC-2)"))
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
