@@ -187,7 +187,9 @@ class HybridAgent:
             z = self._restart(t, z, forced, late)
             self._z, self._seg = z, None
             if t >= sim.t_end - sim.solver.time_tol:
-                self._record_point(t, z)
+                # Within the time tolerance of the horizon is the horizon: every agent's last
+                # signal row is at t_end, whatever the rounding of its last event.
+                self._record_point(sim.t_end, z)
                 self.finished = True
                 return
             if self._deferrable(t):
