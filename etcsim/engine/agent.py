@@ -11,10 +11,11 @@ then ticks, then late ticks, then the network's MAC actions (a run with ``channe
 07 M7: a message enqueued by any hook at an instant can go on the air at that instant), then
 plain re-plans; within each class, by agent id. At every
 restart the agent applies, in this order, the deliveries that have arrived (by arrival order),
-then every trigger whose function is already ``>= -trigger_tol`` (a crossing detector misses one
-satisfied at the segment start, spec 02 §4.6), then a due tick, re-testing the triggers after
-each reset. A late tick runs only when the agent wakes in the late-tick class, so after every
-delivery and every tick of its instant (behaviour rule 10).
+then every trigger whose function is already ``>= -trigger_tol`` times its threshold's size at
+the instant (a crossing detector misses one satisfied at the segment start, spec 02 §4.6;
+relative, so that the units of a model change no event), then a due tick, re-testing the
+triggers after each reset. A late tick runs only when the agent wakes in the late-tick class,
+so after every delivery and every tick of its instant (behaviour rule 10).
 
 The receiver's stale policy ``apply_newest`` keeps the newest sequence number per sender and
 message kind: a newer message of one kind never makes an older one of another kind stale.
@@ -43,7 +44,10 @@ from etcsim.engine.settings import SolverSpec
 from etcsim.engine.zeno import projected_firings
 from etcsim.errors import SchedulingError, SolverError, ZenoError
 
-__all__ = ["HybridAgent", "Priority", "Wake"]
+__all__ = ["TRIGGER_TOL_FLOOR", "HybridAgent", "Priority", "Wake"]
+
+TRIGGER_TOL_FLOOR = 1e-300
+"""The least restart tolerance of a trigger, far below any physical scale (a threshold of 0)."""
 
 
 class Priority:
@@ -306,14 +310,14 @@ class HybridAgent:
             return z
 
     def _fire_triggers(self, t, z, forced, due):
-        b, solver = self.behaviour, self.sim.solver
+        b = self.behaviour
         while True:
             fire = None
             if forced is not None:
                 fire, forced = forced, None
             else:
                 for k in self._exact:
-                    if float(b.triggers[k].g(t, z)) >= -solver.trigger_tol:
+                    if float(b.triggers[k].g(t, z)) >= -self._restart_tol(k, t):
                         fire = k
                         break
                 else:
@@ -326,6 +330,14 @@ class HybridAgent:
                 return z, None, []
             self._count_firing(t, z, fire)
             z = self._apply(t, b.on_trigger(t, z, b.triggers[fire].name), "trigger")
+
+    def _restart_tol(self, k: int, t: float) -> float:
+        """How far below zero exact trigger `k` may be at a restart instant and fire: the
+        relative ``solver.trigger_tol`` of its threshold's size at `t` (1 without a scale),
+        never below `TRIGGER_TOL_FLOOR`, so that scaling a model's units scales nothing else."""
+        scale = self.behaviour.triggers[k].scale
+        size = 1.0 if scale is None else float(np.max(np.abs(scale(t))))
+        return max(self.sim.solver.trigger_tol * size, TRIGGER_TOL_FLOOR)
 
     def _count_firing(self, t: float, z: np.ndarray, k: int) -> None:
         """Zeno guards: refires at one instant, firings accumulating in a short window, and a

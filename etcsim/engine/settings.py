@@ -39,7 +39,10 @@ class SolverSpec:
         gt=0.0,
     )
     trigger_tol: float = param(
-        1e-9, doc="a trigger with g >= -trigger_tol at a restart instant fires", ge=0.0
+        1e-9,
+        doc="a trigger with g >= -trigger_tol x its threshold's size at a restart instant "
+        "fires (x 1 without a threshold)",
+        ge=0.0,
     )
     invariant_tol: float = param(
         1e-6,
