@@ -49,6 +49,10 @@ __all__ = ["TRIGGER_TOL_FLOOR", "HybridAgent", "Priority", "Wake"]
 TRIGGER_TOL_FLOOR = 1e-300
 """The least restart tolerance of a trigger, far below any physical scale (a threshold of 0)."""
 
+_GRID_PROBE = 1e-6
+"""`HybridAgent.on_grid` looks for the agent's instants from this long before, s: beyond the
+tick grids' own tolerance (`TickGrid.tol`), below any tick spacing."""
+
 
 class Priority:
     """Classes of same-instant events, lowest first; `of` adds the agent id as tie-break."""
@@ -235,6 +239,27 @@ class HybridAgent:
         self._alarm_klass = klass
         self._alarm_priority = Priority.of(klass, self.index)
         alarm.fire(self._alarm_priority, self.sim.delay_until(t_wake, self.index), value=t_wake)
+
+    def on_grid(self, t: float) -> float:
+        """`t`, or the agent's own instant (a tick, a sampling instant, a late tick) within
+        ``solver.time_tol`` of it.
+
+        An arrival due at a tick up to rounding (sent at 0.05 with a 0.01 s delay it is due at
+        0.060000000000000005) is at the tick, so the documented order of one instant,
+        deliveries before ticks, holds whatever the rounding of the sum.
+        """
+        tol = self.sim.solver.time_tol
+        probe = t - _GRID_PROBE
+        nexts = [self.behaviour.next_tick, *(g.next for g in self._sample_grid.values())]
+        if self._late is not None:
+            nexts.append(self._late.next)
+        for following in nexts:
+            instant = following(probe)
+            while instant < t - tol:
+                instant = following(instant)
+            if instant <= t + tol:
+                return instant
+        return t
 
     def _deferrable(self, t: float) -> bool:
         """Whether planning at `t` may wait for the instant's remaining events: a nonlinear

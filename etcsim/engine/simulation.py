@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
@@ -159,6 +160,9 @@ class Simulation:
             if isinstance(outcome, Drop):
                 self.trace.drop(outcome)
                 continue
+            t_recv = self.agents[outcome.dst].on_grid(outcome.t_recv)
+            if t_recv != outcome.t_recv:
+                outcome = dataclasses.replace(outcome, t_recv=t_recv)
             event = Wake(self.env)
             event.callbacks.append(lambda _, d=outcome: self.agents[d.dst].receive(d))
             delay = self.delay_until(outcome.t_recv, outcome.dst)
