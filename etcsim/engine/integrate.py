@@ -329,6 +329,8 @@ class _FiniteCheck:
 # the step on a non-finite stage and fail by themselves. So they need one check at the start
 # and none per evaluation.
 _EXPLICIT = ("RK45", "RK23", "DOP853")
+_LOOSE_DENSE = ("DOP853",)
+"""Methods whose states at single instants are re-integrated (`_ReintegratedStep`)."""
 _NON_FINITE = "non-finite right-hand side"
 
 
@@ -384,10 +386,13 @@ class OdePropagator(Propagator):
         if check is None and not np.isfinite(solver.f).all():
             raise SolverError(t0, method, _NON_FINITE)
         rk = method in ("RK45", "RK23")
+        loose = method in _LOOSE_DENSE
         times, interpolants = [t0], []
         if triggers:
             g_end = trigger_values(triggers, np.array([t0]), z0[:, None])[:, 0]
         while solver.status == "running":
+            if loose:
+                t_old, y_old = solver.t, solver.y.copy()
             try:
                 message = solver.step()
             except ValueError:
@@ -399,6 +404,8 @@ class OdePropagator(Propagator):
             if solver.status == "failed":
                 raise SolverError(solver.t, method, _failure(fun, solver, message))
             dense = solver.dense_output()
+            if loose:
+                dense = _ReintegratedStep(dense, self, t_old, y_old, solver.t, solver.y, seg.stats)
             interpolants.append(dense)
             if not triggers:
                 times.append(solver.t)
@@ -414,6 +421,43 @@ class OdePropagator(Propagator):
         seg.evaluate = integrate.OdeSolution(times, interpolants)
         seg.stats.nfev += solver.nfev
         self._work.give_back(solver)
+
+
+class _ReintegratedStep:
+    """One step of a method whose dense output rtol does not control (`_LOOSE_DENSE`): the
+    state at a single instant integrated afresh from the step's start, at the segment's
+    tolerances; many instants at once (the trigger samples, the output grid) from the
+    interpolant.
+
+    NOTE: scipy's DOP853 interpolant was off by up to 3e-5 mid-step on the stability-limited
+    steps of the six-agent loop (h lambda near 5.6) while its step ends held 3e-9, and every
+    root and every restart takes its state at one instant. Re-integrated there, the first
+    event times are as close to a tight reference as RK45's.
+    """
+
+    def __init__(self, dense, propagator, t_old, y_old, t_new, y_new, stats) -> None:
+        self.dense, self.propagator, self.stats = dense, propagator, stats
+        self.t_old, self.y_old, self.t_new, self.y_new = t_old, y_old, t_new, y_new.copy()
+
+    def __call__(self, t):
+        if np.ndim(t):
+            return self.dense(t)
+        t = float(t)
+        if t == self.t_new:
+            return self.y_new.copy()
+        if t <= self.t_old:
+            return self.y_old.copy()
+        from scipy import integrate
+
+        p = self.propagator
+        step = integrate.DOP853(
+            p.fun, self.t_old, self.y_old, t, rtol=p.rtol, atol=p.atol, max_step=p.max_step,
+            first_step=t - self.t_old,
+        )  # fmt: skip
+        while step.status == "running":
+            step.step()
+        self.stats.nfev += step.nfev
+        return step.y if step.status == "finished" else self.dense(t)
 
 
 class _LsodaWork:

@@ -317,3 +317,32 @@ def test_records_show_each_saw_tooth_touching_its_threshold(etc_a):
     k = int(np.searchsorted(t, rec["t"][first]))
     assert curve[k] == pytest.approx(rec["h"][first], abs=1e-8) and curve[k + 1] == 0.0
     assert curve[:k].max() < rec["h"][first]
+
+
+@pytest.fixture(scope="module")
+def reference_10s(etc_a):
+    return centralised_etc_a(etc_a, 10.0)[0]
+
+
+def _first_event_error(reference, *overrides: str) -> float:
+    """Largest error of the first ten broadcasts per agent against `reference`, s."""
+    got = broadcasts(simulate(scenario("consensus_six_agents", *overrides)))
+    return max(
+        float(np.max(np.abs(mine[: min(10, ref.size)] - ref[: min(10, ref.size)])))
+        for mine, ref in zip(got, reference, strict=True)
+    )
+
+
+def test_every_method_locates_the_first_events(reference_10s):
+    """At the shipped tolerances (rtol 1e-9) every method's first ten events per agent lie
+    within 1e-6 s of the rtol-1e-12 reference, and DOP853 within 3 times RK45's error: 9.9e-8
+    against 4.6e-8 s, measured; 6.4e-6 s while its single-instant states came from its
+    interpolant."""
+    rk45 = _first_event_error(reference_10s)
+    errors = {
+        m: _first_event_error(reference_10s, f"solver.method={m}")
+        for m in ("DOP853", "LSODA", "RK23", "Radau", "BDF")
+    }
+    assert rk45 <= 1e-6
+    assert max(errors.values()) <= 1e-6, errors
+    assert errors["DOP853"] <= 3 * rk45, (errors["DOP853"], rk45)

@@ -84,12 +84,20 @@ def _six_agent_reference(run, x0, law, t_end):
     return consensus_events(A, _sine, gain, adjacency, x0, p.threshold, law, t_end)
 
 
+# Every method at the same tolerances: the first four on every case, the others on the first
+# OTHER_CASES (DOP853 parted from the reference in 5 of 7 cases before its single-instant states
+# were re-integrated, `etcsim.engine.integrate._ReintegratedStep`).
+SOLVERS = [("RK45", True), ("RK45", False), ("LSODA", True), ("DOP853", True)]
+OTHER_SOLVERS = [("RK23", True), ("Radau", True), ("BDF", True)]
+OTHER_CASES = 10
+
+
 @pytest.mark.parametrize("law", ["etc_a", "etc_b"])
 def test_six_agent_consensus_against_reference(law):
     """ETC-A and ETC-B on the §2.7 network, random states and thresholds: RK45 compiled and
-    scipy's, LSODA."""
-    solvers = [("RK45", True), ("RK45", False), ("LSODA", True)]
+    scipy's, LSODA and DOP853 on every case, RK23, Radau and BDF on the first ten."""
     for seed in range(CASES):
+        solvers = SOLVERS + (OTHER_SOLVERS if seed < OTHER_CASES else [])
         runs = [_six_agent_case(law, seed, *solver) for solver in solvers]
         reference = _six_agent_reference(*runs[0], law, SIX_AGENT_HORIZON)
         for run, _ in runs:
