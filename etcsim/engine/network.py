@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyarrow as pa
@@ -54,9 +55,14 @@ from etcsim.network.acoustic import AcousticLoss, received_level, sir_db
 from etcsim.network.info import network_info
 from etcsim.network.mac import (
     EPS_T,
+    RANDOM_ACCESS,
+    CsmaSpec,
+    SlottedAlohaSpec,
     TdmaSpec,
+    backoff_wait,
     fits,
     guard_problem,
+    next_boundary,
     next_owned_slot,
     schedule_problem,
     slot_fit_problem,
@@ -69,6 +75,9 @@ from etcsim.network.queue import Queued, QueueEvent, TransmitQueue
 from etcsim.network.range_table import RangeTableLoss
 from etcsim.network.sizes import MessageSpec, check_sizes, message_bits
 from etcsim.network.summary import network_summary
+
+if TYPE_CHECKING:
+    from etcsim.engine.simulation import SeedTree
 
 __all__ = ["Medium", "delay_bound", "delay_bounds", "load_problem", "network_problems"]
 
@@ -233,6 +242,10 @@ def network_problems(
         problem = guard_problem(mac, tau_max, source)
         if problem is not None:
             violations.append(("channel.mac.guard", problem))
+    elif isinstance(mac, SlottedAlohaSpec):
+        problem = slot_fit_problem({kind: airtime(b, phy) for kind, b in bits.items()}, mac)
+        if problem is not None:
+            return [("channel.mac.slot", problem)], []
     return errors, violations
 
 
@@ -254,19 +267,23 @@ def load_problem(
     rows = {i: row for i, row in block["agents"].items() if "load" in row}
     if not rows:
         return None
-    agent, row = max(rows.items(), key=lambda item: item[1]["load"])
-    load = row["load"]
+    if isinstance(mac, RANDOM_ACCESS):  # one shared medium: the demands add up against 1
+        demand = sum(row["demand"] for row in rows.values())
+        who, load, capacity = "the agents together", demand, 1.0
+        kinds = [k for row in rows.values() for k in row["kinds"]]
+    else:
+        agent, row = max(rows.items(), key=lambda item: item[1]["load"])
+        who, load, capacity = f"agent {agent}", row["load"], row["capacity"]
+        demand, kinds = row["demand"], row["kinds"]
     if load <= 1.0:
         return None
-    worst = any(declared[k].period is None and declared[k].min_interval for k in row["kinds"])
+    worst = any(declared[k].period is None and declared[k].min_interval for k in kinds)
     fate = (
-        "its queue grows"
-        if policy == "fifo"
-        else f"{1 - 1 / load:.3g} of its messages are superseded"
+        "queues grow" if policy == "fifo" else f"{1 - 1 / load:.3g} of the messages are superseded"
     )
     return (
-        f"expected the messages to fit the MAC, found agent {agent} offering "
-        f"{row['demand']:.3g} s of airtime per s against a capacity of {row['capacity']:.3g} "
+        f"expected the messages to fit the MAC, found {who} offering {demand:.3g} s of "
+        f"airtime per s against a capacity of {capacity:.3g} "
         f"(load {load:.3g}{', in the worst case' if worst else ''}): {fate}"
     )
 
@@ -333,10 +350,22 @@ class _Reception:
 class _Node:
     """The medium's state of one node: its MAC, its transmissions and receptions."""
 
-    __slots__ = ("burst_over", "kicked", "on_air", "queue", "rx", "slot", "tx")
+    __slots__ = (
+        "attempts",
+        "burst_over",
+        "kicked",
+        "on_air",
+        "pending",
+        "queue",
+        "rx",
+        "slot",
+        "tx",
+    )
 
     def __init__(self, queue: TransmitQueue) -> None:
         self.queue = queue
+        self.pending = False  # random access: an attempt of the head is scheduled
+        self.attempts = 0  # CSMA: busy senses of the head so far
         self.slot: int | None = None  # the owned TDMA slot begun last
         self.burst_over = False  # a head did not fit: no more sends in this slot
         self.kicked = False  # an `anytime` opportunity is scheduled now
@@ -362,15 +391,20 @@ class Medium:
         The channel, with a MAC.
     declared : Mapping of str to MessageSpec
         The model's declared message kinds (spec 07 §2.1); empty when it declares none.
+    seeds : SeedTree
+        The run's seed tree: the MAC stream of each node (jitter, back-off, the coin).
     """
 
-    def __init__(self, sim, spec: ChannelSpec, declared: Mapping[str, MessageSpec]) -> None:
+    def __init__(
+        self, sim, spec: ChannelSpec, declared: Mapping[str, MessageSpec], seeds: SeedTree
+    ) -> None:
         if not spec.network:
             raise ValueError("a Medium needs a channel with a MAC, found mac model none")
         self.sim, self.env, self.spec = sim, sim.env, spec
         self.mac, self.phy = spec.mac, spec.phy
         self.declared = dict(declared)
         self._nodes = {i: _Node(TransmitQueue(spec.queue)) for i in sorted(sim.agents)}
+        self._rng = {i: seeds.mac_rng(i) for i in self._nodes}  # spec 07 §5.1
         self._ids = tuple(self._nodes)
         topology = sim.topology  # the initial one: the senders of undeclared kinds
         self._n_agents = topology.n
@@ -413,7 +447,7 @@ class Medium:
         if b is None:
             b = message_bits(kind, self.declared, self.spec.encoding, self.spec.sizes, size_bits)
             problem = frames_problem(kind, b, self.phy.frame)
-            if problem is None and isinstance(self.mac, TdmaSpec):
+            if problem is None and isinstance(self.mac, TdmaSpec | SlottedAlohaSpec):
                 problem = slot_fit_problem({kind: self._air(b)[1]}, self.mac)
             if problem is not None:
                 raise SchedulingError(
@@ -444,6 +478,8 @@ class Medium:
         self._log(events)
         if getattr(self.mac, "send", None) == "anytime" and node.on_air is None:
             self._kick(src)
+        elif isinstance(self.mac, RANDOM_ACCESS):
+            self._ready(src)
 
     def _log(self, events: Iterable[QueueEvent]) -> None:
         trace = self.sim.trace
@@ -522,7 +558,67 @@ class Medium:
         msg, t_tx, end = node.on_air
         node.on_air = None
         self.sim.trace.sender("tx_end", end, msg, t_tx=t_tx)
-        self._try_send(i)  # a burst: the next head, if it fits the rest of the window
+        if isinstance(self.mac, RANDOM_ACCESS):
+            self._ready(i)
+        else:
+            self._try_send(i)  # a burst: the next head, if it fits the rest of the window
+
+    # --- the MAC: random access -----------------------------------------------------------
+
+    def _ready(self, i: int) -> None:
+        """Node `i` may hold a ready message now (spec 07 §5.1): schedule its first attempt,
+        after the jitter (drawn now), at the next slot boundary (slotted ALOHA) or now."""
+        node, mac, now = self._nodes[i], self.mac, self.env.now
+        if node.pending or node.on_air is not None or not len(node.queue):
+            return
+        node.pending = True
+        if isinstance(mac, SlottedAlohaSpec):
+            self._at(next_boundary(now, mac), i, lambda: self._attempt(i))
+            return
+        t = now + mac.jitter * self._rng[i].uniform() if mac.jitter > 0.0 else now
+        self._at(t, i, lambda: self._attempt(i))
+
+    def _attempt(self, i: int) -> None:
+        """An attempt of node `i`'s head now: sent at once (ALOHA), or after a carrier sense
+        (CSMA, spec 07 §5.5)."""
+        node, mac, now = self._nodes[i], self.mac, self.env.now
+        head, expired = node.queue.head(now)
+        self._log(expired)
+        if head is None:
+            node.pending, node.attempts = False, 0
+            return
+        if not isinstance(mac, CsmaSpec):
+            self._send_head(i, head)
+            return
+        if self.busy(i, now):
+            node.attempts += 1
+            if mac.max_attempts is not None and node.attempts >= mac.max_attempts:
+                node.queue.pop()
+                self.sim.trace.sender(
+                    "mac_drop", now, head.message[0], reason="busy", queue=len(node.queue)
+                )
+                node.pending, node.attempts = False, 0
+                self._ready(i)
+                return
+            if mac.persistence == "non_persistent":
+                wait = backoff_wait(node.attempts, self._rng[i].uniform(), mac.backoff)
+                self.sim.trace.sender(
+                    "backoff", now, head.message[0], reason=f"{wait:.9g}", queue=len(node.queue)
+                )
+                self._at(now + wait, i, lambda: self._attempt(i))
+            else:
+                self._at(self.idle_instant(i, now), i, lambda: self._attempt(i))
+            return
+        if mac.persistence == "p_persistent" and mac.p < 1.0 and self._rng[i].uniform() >= mac.p:
+            self._at(now + mac.slot, i, lambda: self._attempt(i))
+            return
+        self._send_head(i, head)
+
+    def _send_head(self, i: int, head: Queued) -> None:
+        node = self._nodes[i]
+        node.pending, node.attempts = False, 0
+        node.queue.pop()
+        self._transmit(i, head, self.env.now)
 
     # --- the medium -------------------------------------------------------------------------
 

@@ -1,8 +1,8 @@
 r"""Medium-access control (spec 07 §5): the ``channel.mac`` family and the TDMA arithmetic.
 
 ``channel.mac: {model: ...}`` is a tagged union on ``model``: ``none`` (`NoMac`, today's
-channel) and ``tdma`` (`TdmaSpec`); the random-access models (``aloha``, ``slotted_aloha``,
-``csma``) join `Mac` in part 2 of the network issue.
+channel), ``tdma`` (`TdmaSpec`) and the random-access models ``aloha`` (`AlohaSpec`),
+``slotted_aloha`` (`SlottedAlohaSpec`) and ``csma`` (`CsmaSpec`, with `BackoffSpec`).
 
 TDMA (spec 07 §5.3). Slot ``k >= 0`` starts at :math:`s_k = t_0 + k L_s`, is owned by
 :math:`S_{k \bmod n_S}` (1-based agent ids, 0 = nobody; an agent may own several), and has the
@@ -30,9 +30,16 @@ from etcsim.config import Tag, config, param
 
 __all__ = [
     "EPS_T",
+    "RANDOM_ACCESS",
+    "AlohaSpec",
+    "BackoffSpec",
+    "CsmaSpec",
     "Mac",
     "NoMac",
+    "SlottedAlohaSpec",
     "TdmaSpec",
+    "backoff_wait",
+    "next_boundary",
     "cycle",
     "fits",
     "guard_problem",
@@ -96,8 +103,100 @@ class TdmaSpec:
         return []
 
 
-Mac = Annotated[NoMac | TdmaSpec, Tag("model")]
-"""``channel.mac``: `NoMac` (the default) or `TdmaSpec`, chosen by ``model``."""
+@config
+class AlohaSpec:
+    """Pure ALOHA (spec 07 §5.4, Abramson 1970): a ready message goes on the air at once,
+    after an optional random jitter; no sensing, no acknowledgements."""
+
+    model: Literal["aloha"] = param("aloha", doc="medium access: pure ALOHA")
+    jitter: float = param(
+        0.0, doc="largest random delay J before a ready message is sent (U J, U ~ U(0, 1)), s",
+        ge=0.0,
+    )  # fmt: skip
+
+
+@config
+class SlottedAlohaSpec:
+    """Slotted ALOHA (spec 07 §5.4, Roberts 1975): a ready message goes on the air at the next
+    slot boundary ``offset + k slot``, at most one per node per slot."""
+
+    model: Literal["slotted_aloha"] = param("slotted_aloha", doc="medium access: slotted ALOHA")
+    slot: float = param(doc="slot length L_a, in s", gt=0.0)
+    guard: float = param(0.0, doc="silent end of each slot g_a, in s (0 <= guard < slot)", ge=0.0)
+    offset: float = param(0.0, doc="first slot boundary t_0, in s", ge=0.0)
+
+    def check(self) -> list[tuple[str, str]]:
+        """``guard < slot``."""
+        if not self.guard < self.slot:
+            return [("guard", f"expected guard < slot = {self.slot:g}, found {self.guard:g}")]
+        return []
+
+
+@config
+class BackoffSpec:
+    """The wait after a busy sense of non-persistent CSMA: u U 2^e (spec 07 §5.5)."""
+
+    unit: float = param(1.0, doc="back-off unit u, in s", gt=0.0)
+    min_exp: int = param(0, doc="exponent e_0 of the first back-off", ge=0, le=20)
+    max_exp: int = param(0, doc="largest exponent e_1", ge=0, le=20)
+    beb: bool = param(
+        False, doc="binary exponential back-off: e = min(e_0 + a - 1, e_1) after a busy senses"
+    )
+
+    def check(self) -> list[tuple[str, str]]:
+        """``min_exp <= max_exp``."""
+        if self.min_exp > self.max_exp:
+            return [
+                ("min_exp", f"expected min_exp <= max_exp, found {self.min_exp} > {self.max_exp}")
+            ]
+        return []
+
+
+@config
+class CsmaSpec:
+    """Carrier-sense multiple access (spec 07 §5.5, Kleinrock & Tobagi 1975; the back-off after
+    IEEE 802.15.4): sense before sending, over what has reached the node (M5)."""
+
+    model: Literal["csma"] = param("csma", doc="medium access: CSMA")
+    persistence: Literal["non_persistent", "p_persistent"] = param(
+        "non_persistent",
+        doc="non_persistent: back off after a busy sense; p_persistent: wait for the idle "
+        "instant, then send with probability p",
+    )
+    p: float = param(
+        1.0, doc="p of p-persistent CSMA, 0 < p <= 1 (1: 1-persistent)", gt=0.0, le=1.0
+    )
+    slot: float | None = param(
+        None, doc="deferral slot sigma of p-persistent CSMA after a lost coin, in s", gt=0.0
+    )
+    jitter: float = param(
+        0.0, doc="largest random delay J before the first sense (U J, U ~ U(0, 1)), s", ge=0.0
+    )
+    backoff: BackoffSpec = param(default_factory=BackoffSpec, doc="non-persistent back-off")
+    max_attempts: int | None = param(
+        None, doc="busy senses after which a message is dropped (mac_drop busy); none: no limit",
+        ge=1,
+    )  # fmt: skip
+
+    def check(self) -> list[tuple[str, str]]:
+        """A deferral slot when p-persistent with p < 1."""
+        if self.persistence == "p_persistent" and self.p < 1.0 and self.slot is None:
+            return [
+                (
+                    "slot",
+                    f"expected a deferral slot for p-persistent CSMA with p = {self.p:g}, "
+                    "found none",
+                )
+            ]
+        return []
+
+
+RANDOM_ACCESS = (AlohaSpec, SlottedAlohaSpec, CsmaSpec)
+"""The MAC models without a schedule: their delays have no bound (spec 07 §11.1)."""
+
+Mac = Annotated[NoMac | TdmaSpec | AlohaSpec | SlottedAlohaSpec | CsmaSpec, Tag("model")]
+"""``channel.mac``: `NoMac` (the default), `TdmaSpec`, `AlohaSpec`, `SlottedAlohaSpec` or
+`CsmaSpec`, chosen by ``model``."""
 
 
 def cycle(spec: TdmaSpec) -> float:
@@ -426,3 +525,28 @@ def _seconds(x: float) -> str:
     """A duration as the messages print it: ``1.0``, ``0.1``, ``23.6``."""
     text = f"{x:.6g}"
     return text if any(c in text for c in ".en") else f"{text}.0"
+
+
+def next_boundary(t: float, spec: SlottedAlohaSpec) -> float:
+    """The first slot boundary ``t_0 + k L_a >= t`` (within `EPS_T`) of slotted ALOHA, s."""
+    if t <= spec.offset + EPS_T:
+        return spec.offset
+    k = math.ceil((t - spec.offset - EPS_T) / spec.slot)
+    return spec.offset + k * spec.slot
+
+
+def backoff_wait(attempts: int, u: float, spec: BackoffSpec) -> float:
+    """The non-persistent CSMA wait after the `attempts`-th busy sense (spec 07 §5.5):
+    ``unit U 2^e``, e = min(e_0 + a - 1, e_1) with ``beb``, else e_0.
+
+    Parameters
+    ----------
+    attempts : int
+        Busy senses of the message so far, a >= 1.
+    u : float
+        The draw U ~ U(0, 1) of the node's MAC stream.
+    spec : BackoffSpec
+        The back-off.
+    """
+    e = min(spec.min_exp + attempts - 1, spec.max_exp) if spec.beb else spec.min_exp
+    return spec.unit * u * 2.0**e

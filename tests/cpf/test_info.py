@@ -96,7 +96,7 @@ def test_info_theorem_3_3_fails_without_a_bound():
 
 @pytest.mark.parametrize(
     ("policy", "fate"),
-    [("newest_per_kind", "0.949 of its messages are superseded"), ("fifo", "its queue grows")],
+    [("newest_per_kind", "0.949 of the messages are superseded"), ("fifo", "queues grow")],
 )
 def test_validate_warns_when_the_demand_exceeds_the_capacity(capsys, policy, fate):
     """Spec 07 §11.2's load check at validation: one warning line, exit status 0."""
@@ -115,3 +115,17 @@ def test_validate_is_silent_when_the_demand_fits(capsys):
         path = SCENARIOS / "cpf_delay_tdma.yaml"
         assert cli.main(["validate", str(path), *overrides]) == 0
         assert capsys.readouterr().err == ""
+
+
+def test_info_random_access_has_no_delay_bound():
+    """NET-INFO-4 (its cpf half): ``cpf_delay_tdma`` over CSMA: delays unbounded (Infinity),
+    so Theorem 3.3's bounded-delay condition fails while the run itself is legal."""
+    network = MECHANISMS["cpf"].info(scenario("cpf_delay_tdma", "channel.mac={model: csma}"))[
+        "network"
+    ]
+    assert network["delay_bound"] == math.inf
+    assert network["lemma_3_2"]["bound"] == math.inf
+    assert not network["theorem_3_3"]["holds"]
+    assert network["theorem_3_3"]["reasons"] == [
+        "delays unbounded: the ISS bound has no finite input"
+    ]

@@ -9,16 +9,23 @@ import math
 import numpy as np
 import pytest
 
+from etcsim import cli
 from etcsim.errors import ScenarioError
 from etcsim.network import tdma_delay_bound
 from etcsim.network.mac import (
     EPS_T,
+    AlohaSpec,
+    BackoffSpec,
+    CsmaSpec,
     Mac,
     NoMac,
+    SlottedAlohaSpec,
     TdmaSpec,
+    backoff_wait,
     cycle,
     fits,
     guard_problem,
+    next_boundary,
     next_owned_slot,
     owned_gap_max,
     owned_slots,
@@ -32,6 +39,7 @@ from etcsim.network.mac import (
 )
 from etcsim.network.phy import PROFILES, airtime
 from etcsim.scenario.typed import build
+from tests.conftest import SCENARIOS
 
 TDMA_1 = TdmaSpec(slot=4.0, guard=1.0, schedule=(1, 2, 3))
 AIR = 2.5
@@ -228,3 +236,67 @@ def test_bad_tdma_values_are_refused_with_one_line(change, match):
     data = {"model": "tdma", "slot": 4.0, "guard": 0.4, "schedule": [1, 2, 3], **change}
     with pytest.raises(ScenarioError, match=match):
         build(Mac, data, "f.yaml", "channel.mac")
+
+
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        ({"model": "aloha", "jitter": -1.0}, r"channel\.mac\.jitter: expected a value >= 0"),
+        ({"model": "slotted_aloha"}, r"channel\.mac\.slot: "),
+        ({"model": "slotted_aloha", "slot": 0.0}, r"channel\.mac\.slot: expected a value > 0"),
+        (
+            {"model": "slotted_aloha", "slot": 2.0, "guard": 2.0},
+            r"channel\.mac\.guard: expected guard < slot = 2, found 2$",
+        ),
+        ({"model": "csma", "p": 0.0}, r"channel\.mac\.p: expected a value > 0"),
+        ({"model": "csma", "p": 1.5}, r"channel\.mac\.p: expected a value <= 1"),
+        (
+            {"model": "csma", "persistence": "p_persistent", "p": 0.5},
+            r"channel\.mac\.slot: expected a deferral slot for p-persistent CSMA with p = 0\.5, "
+            r"found none$",
+        ),
+        ({"model": "csma", "persistence": "eager"}, r"channel\.mac\.persistence: expected one"),
+        (
+            {"model": "csma", "backoff": {"min_exp": 3, "max_exp": 2}},
+            r"channel\.mac\.backoff\.min_exp: expected min_exp <= max_exp, found 3 > 2$",
+        ),
+        ({"model": "csma", "backoff": {"max_exp": 21}}, r"channel\.mac\.backoff\.max_exp: "),
+        ({"model": "csma", "backoff": {"unit": 0.0}}, r"channel\.mac\.backoff\.unit: "),
+        (
+            {"model": "csma", "max_attempts": 0},
+            r"channel\.mac\.max_attempts: expected a value >= 1",
+        ),
+    ],
+    ids=lambda v: None,
+)
+def test_bad_random_access_values_are_refused_with_one_line(data, match):
+    """§13's rows of ``aloha``, ``slotted_aloha`` and ``csma``."""
+    with pytest.raises(ScenarioError, match=match):
+        build(Mac, data, "f.yaml", "channel.mac")
+
+
+def test_random_access_defaults():
+    assert build(Mac, {"model": "csma"}, "f.yaml", "channel.mac") == CsmaSpec(
+        persistence="non_persistent", p=1.0, backoff=BackoffSpec(unit=1.0, min_exp=0, max_exp=0)
+    )
+    assert build(Mac, {"model": "aloha"}, "f.yaml", "channel.mac") == AlohaSpec(jitter=0.0)
+
+
+def test_slotted_aloha_refuses_a_kind_longer_than_its_window(capsys):
+    """§13: every declared kind fits slot - guard, as with TDMA."""
+    path = SCENARIOS / "cpf_delay_tdma.yaml"
+    mac = "channel.mac={model: slotted_aloha, slot: 3.8, guard: 0.4}"
+    assert cli.main(["validate", str(path), "--set", mac]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"error: {path}: channel.mac.slot: ") and len(err.splitlines()) == 1
+    assert "'gamma' needs 3.5 s (a slot of at least 3.9 s)" in err
+
+
+def test_next_boundary_and_backoff_wait():
+    spec = SlottedAlohaSpec(slot=2.5, offset=1.0)
+    assert [next_boundary(t, spec) for t in (0.0, 1.0, 1.1, 3.5, 3.5 + 1e-12)] == [
+        1.0, 1.0, 3.5, 3.5, 3.5,
+    ]  # fmt: skip
+    beb = BackoffSpec(unit=0.1, min_exp=1, max_exp=3, beb=True)
+    assert [backoff_wait(a, 0.5, beb) for a in (1, 2, 3, 4)] == pytest.approx([0.1, 0.2, 0.4, 0.4])
+    assert backoff_wait(4, 0.5, BackoffSpec(unit=0.1, min_exp=1, max_exp=3)) == pytest.approx(0.1)
