@@ -183,6 +183,7 @@ _BUILTIN_PLACES = {
     "dec": ("etcsim.dec.mechanism", "DEC"),
     "dec_coordination": ("etcsim.dec.mechanism", "DEC_COORDINATION"),
     "slap": ("etcsim.slap.mechanism", "SLAP"),
+    "traffic": ("etcsim.traffic.mechanism", "TRAFFIC"),
 }
 
 

@@ -633,7 +633,34 @@ CASES = [
         "ranging.beacon",
         "within +-1e+07",
     ),
-]
+    # The traffic model (spec 07 §8, §13).
+    ("traffic_rates", "traffic_aloha", ["traffic.rate=[0.1, 0.2]"], "traffic.rate",
+     "expected one rate per agent (51), found 2"),
+    ("traffic_rate_negative", "traffic_aloha", ["traffic.rate=-0.1"], "traffic.rate",
+     "expected rates >= 0"),
+    ("traffic_times_agent", "traffic_aloha",
+     ["traffic.process=scripted", "traffic.times={52: [1.0]}"], "traffic.times",
+     "expected agent ids in [1, 51], found 52"),
+    ("traffic_times_order", "traffic_aloha",
+     ["traffic.process=scripted", "traffic.times={1: [2.0, 1.0]}"], "traffic.times.1",
+     "expected non-decreasing instants"),
+    ("traffic_times_late", "traffic_aloha",
+     ["traffic.process=scripted", "traffic.times={1: [1.0, 30000.0]}"], "traffic.times.1",
+     "expected instants in [0, 20000]"),
+    ("traffic_positions", "traffic_aloha", ["traffic.positions=[[0, 0], [1, 0]]"],
+     "traffic.positions", "expected 51 rows, found 2"),
+    ("traffic_window", "traffic_aloha", ["traffic.start=100", "traffic.stop=50"], "traffic.stop",
+     "expected 0 <= start < stop <= horizon 20000, found start 100, stop 50"),
+    ("traffic_sink", "traffic_aloha", ["traffic.sink=60"], "traffic.sink",
+     "expected an agent id in [1, 51], found 60"),
+    ("traffic_numbers", "traffic_aloha", ["traffic.numbers=-1"], "traffic.numbers",
+     "expected a value >= 0"),
+    ("csma_deferral_slot", "traffic_csma",
+     ["channel.mac={model: csma, persistence: p_persistent, p: 0.5}"], "channel.mac.slot",
+     "expected a deferral slot for p-persistent CSMA with p = 0.5, found none"),
+    ("slotted_aloha_fit", "traffic_slotted_aloha", ["channel.mac.slot=0.5"], "channel.mac.slot",
+     "'data' needs 1 s (a slot of at least 1 s)"),
+]  # fmt: skip
 
 
 @pytest.mark.parametrize(

@@ -20,17 +20,26 @@ receiver error <= the Lemma 3.2 bound at every ETC point over TDMA, no drops) an
 ``tools/acceptance/figures/tdma_slot_sweep.png``. A sweep resumes: pass ``--fresh`` after the
 model changed.
 
+Random access (spec 07 §9.2): ``etcsim sweep`` of ``traffic_aloha``, ``traffic_slotted_aloha``
+and ``traffic_csma`` (their sweep blocks: the offered load G, and a = tau / T for CSMA) over
+``--seeds`` seeds, each point's throughput S against the exact finite-N value (ALOHA) or spec
+07's finite-N reference (CSMA) at the spec's tolerance for one seed of 2e4 s; a point passes
+when 9 in 10 of its seeds are within it. Draws
+``tools/acceptance/figures/random_access_throughput.png`` (S against G beside the formulas).
+
 Usage::
 
-    python tools/acceptance/network.py [--out runs/acceptance_network] [--workers 2] [--fresh]
+    python tools/acceptance/network.py [--out runs/acceptance_network] [--workers 2]
+        [--seeds 10] [--quick] [--part tdma|random|all] [--fresh]
 
-Exit status 0 when every hard target holds, 1 otherwise.
+Exit status 0 when every target holds, 1 otherwise.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -38,6 +47,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pyarrow.parquet as pq
+
+from etcsim.network import (
+    aloha_pure,
+    aloha_pure_finite,
+    aloha_slotted,
+    aloha_slotted_finite,
+    csma_nonpersistent,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 FIGURE = ROOT / "tools" / "acceptance" / "figures" / "tdma_slot_sweep.png"
@@ -204,14 +221,128 @@ def draw(points: list[Point]) -> None:
     plt.close(fig)
 
 
+# Random access against the closed forms (spec 07 §9.2): scenario -> (label, target of a
+# point (load G, a) -> S, the tolerance of one seed).
+N_SENDERS, T_AIR, LENGTH = 50, 1.0, 20000.0
+CSMA_REFERENCE = {
+    (0.5, 0.1): 0.30831, (1.0, 0.1): 0.43544, (2.0, 0.1): 0.52036,
+    (0.5, 0.5): 0.22192, (1.0, 0.5): 0.24009, (2.0, 0.5): 0.17985,
+}  # fmt: skip
+RANDOM_ACCESS = {
+    "traffic_aloha": (
+        "pure ALOHA",
+        lambda g, a: aloha_pure_finite(N_SENDERS, g / (N_SENDERS * T_AIR), T_AIR)[1],
+        lambda s: 5 * math.sqrt(s * T_AIR / LENGTH),
+    ),
+    "traffic_slotted_aloha": (
+        "slotted ALOHA",
+        lambda g, a: aloha_slotted_finite(N_SENDERS, g / (N_SENDERS * T_AIR), T_AIR)[1],
+        lambda s: 5 * math.sqrt(s * T_AIR / LENGTH),
+    ),
+    "traffic_csma": (
+        "non-persistent CSMA",
+        lambda g, a: CSMA_REFERENCE[(g, a)],
+        lambda s: 4 * math.sqrt(s * T_AIR / LENGTH) + 0.003,
+    ),
+}
+RANDOM_FIGURE = ROOT / "tools" / "acceptance" / "figures" / "random_access_throughput.png"
+
+
+def closed_forms(out: Path, workers: int, seeds: int) -> tuple[list[str], list[str], dict]:
+    """The three random-access sweeps over `seeds` seeds: the table lines, the failures (a
+    point passes when 9 in 10 of its seeds are within the tolerance) and the measured points
+    by scenario, ``{(G, a): [S of each seed]}``."""
+    lines = [
+        "| MAC | G | a | target S | measured S (mean, min-max) | seeds within |",
+        "|---|---|---|---|---|---|",
+    ]
+    bad, measured = [], {}
+    for name, (label, target, tolerance) in RANDOM_ACCESS.items():
+        folder = out / f"{name}-seeds"
+        command = [
+            sys.executable,
+            "-m",
+            "etcsim",
+            "sweep",
+            str(ROOT / "scenarios" / f"{name}.yaml"),
+        ]
+        command += ["--seeds", str(seeds), "--workers", str(workers), "--out", str(folder)]
+        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+        rows = pq.read_table(folder / "summary.parquet").to_pylist()
+        by_point: dict = {}
+        for row in rows:
+            g = round(row["traffic.rate"] * N_SENDERS * T_AIR, 6)
+            a = round(row.get("channel.delay.value", 0.0) / T_AIR, 6) if "csma" in name else 0.0
+            by_point.setdefault((g, a), []).append(row["throughput"])
+        measured[name] = by_point
+        for (g, a), values in sorted(by_point.items(), key=lambda item: (item[0][1], item[0][0])):
+            s = target(g, a)
+            within = sum(abs(v - s) <= tolerance(s) for v in values)
+            mean = sum(values) / len(values)
+            lines.append(
+                f"| {label} | {g:g} | {a:g} | {s:.5f} | {mean:.5f} ({min(values):.5f}-"
+                f"{max(values):.5f}) | {within} of {len(values)} |"
+            )
+            if within < math.ceil(0.9 * len(values)):
+                bad.append(f"{label} at G = {g:g}, a = {a:g}: {within} of {len(values)} seeds")
+    return lines, bad, measured
+
+
+def draw_closed_forms(measured: dict) -> None:
+    """S against G: the measured points beside Abramson's, Roberts's and Kleinrock-Tobagi's."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    g = np.linspace(0.01, 3.0, 300)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    curves = [
+        ("pure ALOHA $Ge^{-2G}$", aloha_pure, "traffic_aloha", 0.0, "C0"),
+        ("slotted ALOHA $Ge^{-G}$", aloha_slotted, "traffic_slotted_aloha", 0.0, "C1"),
+        ("CSMA, $a = 0.1$ (Kleinrock-Tobagi)", lambda x: csma_nonpersistent(x, 0.1),
+         "traffic_csma", 0.1, "C2"),
+        ("CSMA, $a = 0.5$", lambda x: csma_nonpersistent(x, 0.5), "traffic_csma", 0.5, "C3"),
+    ]  # fmt: skip
+    for label, formula, name, a, color in curves:
+        ax.plot(g, [formula(x) for x in g], color=color, label=label)
+        points = sorted((G, v) for (G, aa), vs in measured.get(name, {}).items() if aa == a
+                        for v in vs)  # fmt: skip
+        if points:
+            ax.plot(*zip(*points, strict=True), "o", color=color, markersize=4)
+    ax.set(xlabel="channel traffic G [transmissions per packet time]",
+           ylabel="throughput S [successes per packet time]",
+           title="Random access on the medium: N = 50 senders, 2e4 s per seed (dots)")  # fmt: skip
+    ax.grid(alpha=0.3)
+    ax.legend()
+    RANDOM_FIGURE.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(RANDOM_FIGURE, dpi=120)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "acceptance_network")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seeds", type=int, default=10, help="seeds per random-access point")
+    parser.add_argument("--quick", action="store_true", help="2 seeds per random-access point")
+    parser.add_argument(
+        "--part", choices=("tdma", "random", "all"), default="all", help="which studies to run"
+    )
     parser.add_argument("--fresh", action="store_true", help="delete earlier points first")
     args = parser.parse_args(argv)
     if args.fresh and args.out.exists():
         shutil.rmtree(args.out)
+    bad = []
+    if args.part in ("random", "all"):
+        lines, bad, measured = closed_forms(args.out, args.workers, 2 if args.quick else args.seeds)
+        print("\nrandom access against the closed forms\n")
+        print("\n".join(lines))
+        draw_closed_forms(measured)
+    if args.part == "random":
+        print("\n" + ("\n".join(bad) if bad else "every closed form holds"))
+        return 1 if bad else 0
     found = []
     for study, label, name, arguments in STUDIES:
         for folder in points(name, arguments, args.out, args.workers):
@@ -221,8 +352,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n{study}\n")
         print("\n".join(table([p for p in found if p.study == study])))
     draw([p for p in found if p.study == "coordination"])
-    bad = failures(found)
-    print("\n" + ("\n".join(bad) if bad else "every hard target holds (NET-SC-1, NET-SC-2)"))
+    bad += failures(found)
+    print("\n" + ("\n".join(bad) if bad else "every target holds"))
     return 1 if bad else 0
 
 
