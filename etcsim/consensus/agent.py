@@ -252,6 +252,12 @@ class ConsensusAgent:
         reset = self._broadcast(z)
         return Reset(reset.z, reset.outbox, {"e_norm": e, "h": h})
 
+    def refresh(self, t: float, z: np.ndarray, kind: str) -> Reset:
+        """The queued state goes on the air now (``channel.queue.refresh: transmit``): the
+        state of now, the replica reset to it; the error restarts from 0 here."""
+        self._t_last, self._ubar = t, 0.0
+        return self._broadcast(z)
+
     def on_tick(self, t: float, z: np.ndarray) -> Reset:
         """Periodic broadcast and/or ZOH control update."""
         reset = Reset(z)

@@ -284,7 +284,7 @@ class _Consensus:
         if p.law == "continuous":
             return {}
         period = p.period if p.law == "periodic" else None
-        return {"state": MessageSpec(len(p.A), period=period)}
+        return {"state": MessageSpec(len(p.A), period=period, refresh=True)}
 
     def check(self, scenario) -> list[tuple[str, str]]:
         """Graph strongly connected with N agents; ETC floor c_l > 0; a feasible design."""

@@ -85,7 +85,7 @@ class _Rendezvous:
         if p.communication == "continuous":
             return {}
         period = p.period if p.communication == "periodic" else None
-        return {"state": MessageSpec(len(p.initial_positions[0]), period=period)}
+        return {"state": MessageSpec(len(p.initial_positions[0]), period=period, refresh=True)}
 
     def check(self, scenario) -> list[tuple[str, str]]:
         """The graph is strongly connected and matches the number of agents."""

@@ -147,6 +147,11 @@ class _Etc:
         z[self._hat] = z[self._gamma]
         return Reset(z, (Outgoing("gamma", np.array([z[self._gamma]]), 64),))
 
+    def refresh(self, t, z, kind) -> Reset:
+        """The queued gamma goes on the air now (``channel.queue.refresh: transmit``): gamma_i
+        of now, the replica reset to it."""
+        return self._broadcast(z)
+
     def on_trigger(self, t, z, name) -> Reset:
         """(3.34): broadcast gamma_i and reset the replica; records |gamma_i - gammahat_i| and
         eta_i(t) just before the reset (the top of each saw-tooth)."""

@@ -34,13 +34,11 @@ from etcsim.cpf.coordination import (
 from etcsim.cpf.mpc import PathFollowerMpc, PathFollowerMpcSpec
 from etcsim.cpf.paths import PathsSpec, build_paths, path_count, probe_paths
 from etcsim.cpf.vehicle import VehicleCore
-from etcsim.engine.network import delay_bounds
+from etcsim.engine.network import network_report
 from etcsim.engine.topology import Topology
 from etcsim.expressions import probe_expression
 from etcsim.mechanisms import RunTables
 from etcsim.network import MessageSpec
-from etcsim.network.info import network_info
-from etcsim.network.sizes import message_bits
 from etcsim.triggers import ExpDecayThreshold, Threshold
 
 __all__ = ["COORDINATION", "CPF", "CpfParams"]
@@ -258,7 +256,8 @@ class _Cpf:
         comm = scenario.params.comm
         if comm.mode == "continuous":
             return {}
-        return {"gamma": MessageSpec(1, period=comm.period if comm.mode == "periodic" else None)}
+        period = comm.period if comm.mode == "periodic" else None
+        return {"gamma": MessageSpec(1, period=period, refresh=True)}
 
     def sampling_period(self, scenario) -> float:
         """Sampled monitoring checks the trigger once per MPC tick (Algorithm 3.1)."""
@@ -280,18 +279,9 @@ class _Cpf:
         Theorem 3.1's are a finite age bound (TDMA, ``newest_per_kind``, the guard rule), no
         loss model and every pair of vehicles within ``range_max`` at t = 0."""
         channel = scenario.channel
-        declared = self.messages(scenario)
         topology = Topology.from_spec(scenario.graph)
         senders = [i for i in range(topology.n) if len(topology.out_neighbours(i))]
-        bits = {
-            kind: message_bits(kind, declared, channel.encoding, channel.sizes, None)
-            for kind in declared
-        }
-        tau_min, tau_max, _ = delay_bounds(channel)
-        policy = channel.queue.policy
-        block = network_info(
-            channel.mac, channel.phy, policy, bits, declared, senders, tau_min, tau_max
-        )
+        block = network_report(channel, self.messages(scenario), senders)
         reasons = []
         bound = block["delay_bound"]
         if bound is None or not math.isfinite(bound):

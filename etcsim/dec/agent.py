@@ -452,6 +452,11 @@ class DecTracker(_Copies, PassiveDefaults):
             z[self._e_gamma] -= self.correction_speed(t, z[self._gamma]) - before
         return Reset(z)
 
+    def refresh(self, t: float, z: np.ndarray, kind: str) -> Reset | None:
+        """A queued ``coord`` goes on the air now (``channel.queue.refresh: transmit``): gamma
+        of now, gamma-hat reset to it. A ``dekf`` pair keeps its epoch (None)."""
+        return Reset(z, (self._gamma_message(t, z),)) if kind == "coord" else None
+
     def on_trigger(self, t: float, z: np.ndarray, name: str) -> Reset:
         """(6.75): broadcast gamma and reset gamma-hat; records gamma-tilde, its size and h(t)
         just before the reset (the top of each saw-tooth)."""
@@ -611,6 +616,11 @@ class CoordinationTracker(_Copies, PassiveDefaults):
 
     def on_tick(self, t, z) -> Reset:
         """A periodic message."""
+        return Reset(z, (self._message(t, z),))
+
+    def refresh(self, t, z, kind) -> Reset:
+        """The queued ``coord`` goes on the air now (``channel.queue.refresh: transmit``):
+        gamma of now, gamma-hat reset to it."""
         return Reset(z, (self._message(t, z),))
 
     def on_trigger(self, t, z, name) -> Reset:

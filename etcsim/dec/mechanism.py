@@ -51,12 +51,15 @@ from etcsim.dec.agent import (
 from etcsim.dec.control import input_matrix, right_inverse
 from etcsim.dec.dekf import DekfSettings
 from etcsim.dec.st_curves import StCurve
+from etcsim.engine.network import network_report
+from etcsim.engine.topology import Topology
 from etcsim.estimation.covariances import Covariance, check_covariance, covariance_matrix
 from etcsim.estimation.gaussian import Estimate
 from etcsim.estimation.motion import substep_noise, transition
 from etcsim.estimation.trajectories import TrajectorySpec
 from etcsim.mechanisms import RunTables
 from etcsim.network import MessageSpec
+from etcsim.network.mac import RANDOM_ACCESS
 from etcsim.triggers import ExpDecayThreshold
 
 __all__ = ["DEC", "DEC_COORDINATION", "DecParams"]
@@ -424,10 +427,51 @@ class _Dec:
             kinds["dekf"] = MessageSpec(n + n * (n + 1) // 2, period=every, min_interval=period)
         c = p.coordination
         if c.mode == "periodic":
-            kinds["coord"] = MessageSpec(2, period=c.period)
+            kinds["coord"] = MessageSpec(2, period=c.period, refresh=True)
         elif c.mode == "etc":
-            kinds["coord"] = MessageSpec(1)
+            kinds["coord"] = MessageSpec(1, refresh=True)
         return kinds
+
+    def info(self, scenario) -> dict:
+        """With a MAC, the ``network`` block of spec 07 §11.2 and its consistency checks of
+        the fusion deadline (the thesis assumes ideal links): ``dekf.delay_bound`` and
+        ``coord.delay_bound`` (the largest age bound of their senders), ``dekf.min_delay`` =
+        T_air(dekf) + tau_min, ``dekf.on_time`` (``all`` when the bound is within
+        ``dec.fusion_delay``, ``none`` when even the least delay is not: every pair misses
+        its epoch's fusion, ``some`` otherwise) and ``dekf.epoch_capacity`` (one pair per
+        tracker per epoch fits: G_i <= T_s and load <= 1, the senders' loads summed on random
+        access). Empty without a MAC."""
+        channel = scenario.channel
+        if not channel.network:
+            return {}
+        topology = Topology.from_spec(scenario.graph)
+        senders = [i for i in range(topology.n) if len(topology.out_neighbours(i))]
+        declared = self.messages(scenario)
+        block = network_report(channel, declared, senders)
+        for kind in declared:
+            rows = [row for row in block["agents"].values() if kind in row["kinds"]]
+            bounds = [row.get("delay_bound", block["delay_bound"]) for row in rows]
+            bound = None if None in bounds else max(bounds, default=block["delay_bound"])
+            block[kind] = {"delay_bound": bound}
+        if "dekf" in declared:
+            p = scenario.params
+            dekf = block["dekf"]
+            dekf["min_delay"] = block["kinds"]["dekf"]["airtime"] + block["tau_min"]
+            bound, deadline = dekf["delay_bound"], p.fusion_delay
+            if bound is not None and bound <= deadline:
+                dekf["on_time"] = "all"
+            elif dekf["min_delay"] > deadline:
+                dekf["on_time"] = "none"
+            else:
+                dekf["on_time"] = "some"
+            rows = [row for row in block["agents"].values() if "dekf" in row["kinds"]]
+            if isinstance(channel.mac, RANDOM_ACCESS):  # one medium shared by every sender
+                fits = sum(row.get("demand", 0.0) for row in block["agents"].values()) <= 1.0
+            else:
+                fits = all(row.get("load", 0.0) <= 1.0 for row in rows)
+            gaps = all((row.get("gap_max") or 0.0) <= p.dekf.period for row in rows)
+            dekf["epoch_capacity"] = fits and gaps
+        return {"network": block}
 
     def _coordination(self, scenario) -> Coordination:
         c = scenario.params.coordination

@@ -31,6 +31,7 @@ stays in simpy's heap until it falls due and is then ignored; such stale alarms 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 
@@ -38,7 +39,7 @@ import numpy as np
 import simpy
 
 from etcsim.engine.behaviour import Behaviour, Reset, TickGrid
-from etcsim.engine.channel import Delivery
+from etcsim.engine.channel import Delivery, Message
 from etcsim.engine.integrate import OdePropagator, Segment, SolverStats, SwitchedPropagator
 from etcsim.engine.settings import SolverSpec
 from etcsim.engine.zeno import projected_firings
@@ -102,6 +103,14 @@ def propagator_for(behaviour: Behaviour, solver: SolverSpec) -> SwitchedPropagat
     return SwitchedPropagator(behaviour.lti, solver.lti_scan_step, nonlinear)
 
 
+@dataclasses.dataclass(frozen=True)
+class _Refreshed:
+    """The state after a refresh at transmission (`HybridAgent.refresh`), applied at the
+    agent's restart of that instant."""
+
+    z: np.ndarray
+
+
 class HybridAgent:
     """Runs one `Behaviour` as a simpy process; see the module docstring for the loop.
 
@@ -161,6 +170,26 @@ class HybridAgent:
     def state_at(self, t: float) -> np.ndarray:
         """The local state at `t` (within the current segment)."""
         return self._seg(t) if self._seg is not None and t > self._seg.t0 else self._z
+
+    def refresh(self, msg: Message, t: float) -> Message:
+        """`msg` of this agent goes on the air now (``channel.queue.refresh: transmit``, spec
+        07 Decisions 2): the behaviour's ``refresh(t, z, kind)`` gives the content of now and
+        the state after it (the replica reset, as at a trigger), which the agent restarts
+        from at this instant. Returns the message sent: stamped now, its payload the fresh
+        one; `msg` itself when the behaviour has no such hook or returns None."""
+        hook = getattr(self.behaviour, "refresh", None)
+        if hook is None or self.finished:
+            return msg
+        reset = hook(t, self.state_at(t).copy(), msg.kind)
+        if reset is None:
+            return msg
+        if reset.record:
+            self.sim.trace.record(self.index, t, "refresh", reset.record)
+        self.inbox.append(_Refreshed(np.asarray(reset.z, dtype=float)))
+        self._wake(Priority.NETWORK)
+        payload = np.array(reset.outbox[0].payload, dtype=float)
+        payload.flags.writeable = False
+        return dataclasses.replace(msg, t_sent=float(t), payload=payload)
 
     def receive(self, delivery: Delivery) -> None:
         """A message arrives now: queue it and wake the agent at delivery priority."""
@@ -311,6 +340,8 @@ class HybridAgent:
                 if not self._accept(item):
                     continue
                 z = self._apply(t, b.on_message(t, z, item.msg), "message")
+            elif isinstance(item, _Refreshed):
+                z = item.z
             else:
                 z = self._apply(t, b.on_topology(t, z, item), "topology")
         self.inbox.clear()

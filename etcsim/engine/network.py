@@ -79,7 +79,14 @@ from etcsim.network.summary import network_summary
 if TYPE_CHECKING:
     from etcsim.engine.simulation import SeedTree
 
-__all__ = ["Medium", "delay_bound", "delay_bounds", "load_problem", "network_problems"]
+__all__ = [
+    "Medium",
+    "delay_bound",
+    "delay_bounds",
+    "load_problem",
+    "network_problems",
+    "network_report",
+]
 
 
 # --- pure functions: bounds and validation ------------------------------------------------
@@ -206,12 +213,12 @@ def network_problems(
             )
     for kind, message in check_sizes(channel.sizes, declared):
         errors.append((f"channel.sizes.{kind}", message))
-    if channel.queue.refresh == "transmit":
+    if channel.queue.refresh == "transmit" and not any(d.refresh for d in declared.values()):
         errors.append(
             (
                 "channel.queue.refresh",
-                f"expected sample (the {model} model has no transmit-time refresh hook), found "
-                "transmit",
+                f"expected sample (the {model} model refreshes none of its messages at "
+                "transmission), found transmit",
             )
         )
     if errors:
@@ -249,6 +256,28 @@ def network_problems(
     return errors, violations
 
 
+def network_report(
+    channel: ChannelSpec, declared: Mapping[str, MessageSpec], senders: Iterable[int]
+) -> dict:
+    """The ``network`` block of ``etcsim info`` for `channel` (spec 07 §11.2,
+    `etcsim.network.info.network_info`): the declared kinds sized and the propagation delay
+    bounds taken from the channel.
+
+    Parameters
+    ----------
+    channel : ChannelSpec
+        The channel, with a MAC.
+    declared : Mapping of str to MessageSpec
+        The model's declared message kinds.
+    senders : iterable of int
+        The 0-based agents with an out-neighbour (the senders of a kind without ``senders``).
+    """
+    tau_min, tau_max, _ = delay_bounds(channel)
+    bits = {k: message_bits(k, declared, channel.encoding, channel.sizes, None) for k in declared}
+    policy = channel.queue.policy
+    return network_info(channel.mac, channel.phy, policy, bits, declared, senders, tau_min, tau_max)
+
+
 def load_problem(
     channel: ChannelSpec, declared: Mapping[str, MessageSpec], senders: Iterable[int]
 ) -> str | None:
@@ -260,10 +289,8 @@ def load_problem(
     ``newest_per_kind`` supersedes a fraction 1 - 1/load; a demand from a ``min_interval`` kind
     is a worst case.
     """
-    tau_min, tau_max, _ = delay_bounds(channel)
-    bits = {k: message_bits(k, declared, channel.encoding, channel.sizes, None) for k in declared}
-    mac, phy, policy = channel.mac, channel.phy, channel.queue.policy
-    block = network_info(mac, phy, policy, bits, declared, senders, tau_min, tau_max)
+    mac, policy = channel.mac, channel.queue.policy
+    block = network_report(channel, declared, senders)
     rows = {i: row for i, row in block["agents"].items() if "load" in row}
     if not rows:
         return None
@@ -625,6 +652,9 @@ class Medium:
     def _transmit(self, i: int, item: Queued, t: float) -> None:
         """Put `item` on the air now: the rows, the signal at every node that hears it."""
         msg, logical = item.message
+        spec = self.declared.get(msg.kind)
+        if self.spec.queue.refresh == "transmit" and spec is not None and spec.refresh:
+            msg = self.sim.agents[i].refresh(msg, t)  # the content and stamp of now
         node = self._nodes[i]
         w, t_air = self._air(item.bits)
         end = t + t_air
@@ -684,7 +714,15 @@ class Medium:
         if any(s < b - EPS_T and a < e - EPS_T for s, e in node.tx):
             reason = "half_duplex"
         else:
-            others = [r for r in node.rx if r is not rec and r.a < b - EPS_T and a < r.b - EPS_T]
+            # NOTE: one sender's receptions never collide with each other: it sends one at a
+            # time, and their overlap at a receiver (a burst's packets back to back) comes only
+            # from the delay drawn anew at each start while the nodes move (M3 is between senders).
+            src = rec.msg.src
+            others = [
+                r
+                for r in node.rx
+                if r is not rec and r.msg.src != src and r.a < b - EPS_T and a < r.b - EPS_T
+            ]
             if others and not self._captured(rec, others):
                 reason = "collision"
         if reason is not None:

@@ -43,6 +43,9 @@ class MessageSpec:
     min_interval : float, optional
         Lower bound on the time between two messages of one key, in s (> 0), when the model
         knows one.
+    refresh : bool
+        Whether the sender's behaviour refreshes the kind when it goes on the air (its
+        ``refresh`` hook, spec 07 Decisions 2), for ``channel.queue.refresh: transmit``.
 
     Raises
     ------
@@ -55,6 +58,7 @@ class MessageSpec:
     keys: int = 1
     period: float | None = None
     min_interval: float | None = None
+    refresh: bool = False
 
     def __post_init__(self) -> None:
         if isinstance(self.numbers, bool) or not isinstance(self.numbers, int):

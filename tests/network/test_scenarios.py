@@ -7,7 +7,7 @@ import pytest
 
 import etcsim
 from etcsim.mechanisms import MECHANISMS
-from tests.conftest import scenario
+from tests.conftest import SCENARIOS, scenario
 
 PROPAGATION_MAX = 150.0 / 1500.0  # range_max over the speed of sound
 
@@ -110,3 +110,42 @@ def test_coordination_over_tdma_stays_within_the_bounds(slot, bit_rate):
     assert summary["totals"]["staleness_max"] <= network["delay_bound"]
     assert run.metrics["max_receiver_error"] <= network["lemma_3_2"]["bound"]
     assert run.summary["totals"]["drops"] == 0
+
+
+@pytest.fixture(scope="module")
+def refreshed():
+    return etcsim.run(
+        "cpf_delay_coordination_tdma", overrides={"channel.queue.refresh": "transmit"}
+    )
+
+
+def test_refresh_on_transmit_stamps_each_message_with_its_on_air_start(refreshed):
+    """Decisions 2: with ``refresh: transmit`` every message carries the sender's gamma of its
+    on-air start, so its age on arrival is the airtime and propagation (3.5 + 0.1 s) alone."""
+    got = [(r["t_sent"], r["t_tx"]) for r in refreshed.events.to_pylist() if r["kind"] == "deliver"]
+    assert got and all(t_sent == t_tx for t_sent, t_tx in got)
+    assert refreshed.summary["network"]["totals"]["age_max"] == pytest.approx(3.6, abs=1e-9)
+
+
+def test_refresh_on_transmit_keeps_the_bounds_and_tightens_the_error(refreshed):
+    """Slot-aligned ETC: the receiver error stays within Lemma 3.2's bound and below plain
+    ETC's on the same network (0.188 against 0.211, measured); no drops."""
+    network = info("cpf_delay_coordination_tdma")
+    plain = etcsim.run("cpf_delay_coordination_tdma")
+    error = refreshed.metrics["max_receiver_error"]
+    assert error <= network["lemma_3_2"]["bound"]
+    assert error < plain.metrics["max_receiver_error"]
+    assert refreshed.summary["totals"]["drops"] == 0
+
+
+def test_refresh_on_transmit_needs_a_refreshable_kind(capsys):
+    """A model whose messages have no refresh hook refuses ``transmit`` in one line."""
+    from etcsim import cli
+
+    path = SCENARIOS / "traffic_aloha.yaml"
+    assert cli.main(["validate", str(path), "--set", "channel.queue.refresh=transmit"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        f"error: {path}: channel.queue.refresh: expected sample (the traffic model refreshes "
+        "none of its messages at transmission), found transmit"
+    )

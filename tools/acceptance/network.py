@@ -9,7 +9,8 @@ no loss model, fixed delays, so one point per setting):
 * the bit-rate sweep at the tightest slot (``--zip channel.phy.bit_rate=80,...,1280 --zip
   channel.mac.slot=3.9,...,0.9``, slot = airtime + guard);
 * the periodic twin of the coordination model (1 s broadcasts, 4 s slots) with
-  ``newest_per_kind`` and ``fifo``;
+  ``newest_per_kind`` and ``fifo``, and slot-aligned ETC (``channel.queue.refresh: transmit``,
+  the content of the on-air start) at 4, 8 and 16 s slots;
 * Mission A: ``cpf_delay`` (no MAC), ``cpf_delay_tdma`` and ``cpf_delay_tdma_periodic`` (its
   policy sweep).
 
@@ -27,10 +28,15 @@ and ``traffic_csma`` (their sweep blocks: the offered load G, and a = tau / T fo
 when 9 in 10 of its seeds are within it. Draws
 ``tools/acceptance/figures/random_access_throughput.png`` (S against G beside the formulas).
 
+Chapter 6 over real media (spec 07 §12.4, §12.5): ``etcsim sweep`` of ``dec_2d_3_etc`` on the
+ideal channel, ``dec_2d_3_etc_tdma`` and ``dec_2d_3_etc_csma`` over ``--seeds`` seeds from 10:
+DEKF and coord messages, transmissions, energy, tail error, late and lost pairs and staleness,
+medians over the seeds, and NET-SC-4 checked seed by seed.
+
 Usage::
 
     python tools/acceptance/network.py [--out runs/acceptance_network] [--workers 2]
-        [--seeds 10] [--quick] [--part tdma|random|all] [--fresh]
+        [--seeds 10] [--quick] [--part tdma|random|dec|all] [--fresh]
 
 Exit status 0 when every target holds, 1 otherwise.
 """
@@ -41,6 +47,7 @@ import argparse
 import json
 import math
 import shutil
+import statistics
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -67,6 +74,9 @@ STUDIES = [
     ("coordination", "TDMA slot", "cpf_delay_coordination_tdma", None),
     ("coordination", "periodic 1 s, TDMA 4 s", "cpf_delay_coordination_tdma", (
         *PERIODIC, "--grid", "channel.queue.policy=newest_per_kind,fifo",
+    )),
+    ("coordination", "slot-aligned ETC", "cpf_delay_coordination_tdma", (
+        "--set", "channel.queue.refresh=transmit", "--grid", "channel.mac.slot=4,8,16",
     )),
     ("bit rate", "bit rate", "cpf_delay_coordination_tdma", (
         "--zip", "channel.phy.bit_rate=80,160,320,640,1280",
@@ -128,7 +138,7 @@ def bounds(folder: Path) -> dict:
     network = json.loads(report.stdout).get("network")
     if network is None:
         return {}
-    return {"delay": network["delay_bound"], "error": network["lemma_3_2"]["bound"]}
+    return {"delay": network["delay_bound"], "error": network.get("lemma_3_2", {}).get("bound")}
 
 
 def setting(folder: Path, label: str) -> str:
@@ -139,6 +149,8 @@ def setting(folder: Path, label: str) -> str:
     channel = scenario["channel"]
     if label == "TDMA slot":
         return f"TDMA {channel['mac']['slot']:g} s"
+    if label == "slot-aligned ETC":
+        return f"slot-aligned ETC, TDMA {channel['mac']['slot']:g} s"
     if label == "bit rate":
         return f"{channel['phy']['bit_rate']:g} bit/s, slot {channel['mac']['slot']:g} s"
     if "mac" not in channel:
@@ -321,6 +333,78 @@ def draw_closed_forms(measured: dict) -> None:
     plt.close(fig)
 
 
+CHAPTER_6 = {
+    "dec_2d_3_etc": "ideal channel",
+    "dec_2d_3_etc_tdma": "TDMA, 3 x 4 s slots",
+    "dec_2d_3_etc_csma": "non-persistent CSMA",
+}
+
+
+def chapter_6(out: Path, workers: int, seeds: int) -> tuple[list[str], list[str]]:
+    """E2D-3 on the ideal channel, TDMA and CSMA over `seeds` seeds (from 10) through
+    ``etcsim sweep``: the table lines (medians over the seeds, min-max) and the failures of
+    NET-SC-4 seed by seed (TDMA: staleness within the age bound, no drops, every DEKF pair
+    late)."""
+    import pyarrow.compute as pc
+
+    columns = {
+        "DEKF messages per tracker": lambda s, e: s["metrics"]["dekf_broadcasts"] / 3,
+        "coord messages": lambda s, e: s["metrics"]["coord_broadcasts"],
+        "transmissions": lambda s, e: s.get("network", {}).get("totals", {}).get("transmissions"),
+        "energy [J]": lambda s, e: s.get("network", {}).get("totals", {}).get("energy_j"),
+        "tail error [m]": lambda s, e: s["metrics"]["xtilde_tail_mean"],
+        "late pairs": lambda s, e: s["metrics"]["dekf_late"],
+        "lost pairs": lambda s, e: s["metrics"]["dekf_lost"],
+        "staleness max [s]": lambda s, e: (
+            s.get("network", {}).get("totals", {}).get("staleness_max")
+        ),
+    }
+    lines = ["| channel | " + " | ".join(columns) + " |", "|---" * (len(columns) + 1) + "|"]
+    bad = []
+    for name, label in CHAPTER_6.items():
+        folder = out / f"{name}-seeds"
+        command = [
+            sys.executable,
+            "-m",
+            "etcsim",
+            "sweep",
+            str(ROOT / "scenarios" / f"{name}.yaml"),
+        ]
+        command += ["--seeds", f"range(10, {10 + seeds})", "--set", "sweep=null"]
+        command += ["--workers", str(workers), "--out", str(folder)]
+        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+        rows = pq.read_table(folder / "summary.parquet", columns=["point", "seed"]).to_pylist()
+        values: dict[str, list] = {c: [] for c in columns}
+        bound = bounds(folder / "points" / rows[0]["point"]) if "tdma" in name else None
+        for row in rows:
+            point = folder / "points" / row["point"]
+            summary = json.loads((point / "summary.json").read_text())
+            events = pq.read_table(point / "events.parquet", columns=["kind", "msg_kind"])
+            for c, read in columns.items():
+                values[c].append(read(summary, events))
+            if bound is not None:
+                kinds = events.column("kind")
+                delivered = pc.and_(
+                    pc.equal(kinds, "deliver"), pc.equal(events.column("msg_kind"), "dekf")
+                )
+                if summary["network"]["totals"]["staleness_max"] > bound["delay"]:
+                    bad.append(f"{name} seed {row['seed']}: staleness above the age bound")
+                if (
+                    summary["totals"]["drops"]
+                    or summary["metrics"]["dekf_late"] != pc.sum(delivered).as_py()
+                ):
+                    bad.append(f"{name} seed {row['seed']}: drops, or a DEKF pair on time")
+        cells = []
+        for c in columns:
+            got = [v for v in values[c] if v is not None]
+            cells.append(
+                "–" if not got else
+                f"{statistics.median(got):.3g} ({min(got):.3g}-{max(got):.3g})"
+            )  # fmt: skip
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines, bad
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "acceptance_network")
@@ -328,7 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=10, help="seeds per random-access point")
     parser.add_argument("--quick", action="store_true", help="2 seeds per random-access point")
     parser.add_argument(
-        "--part", choices=("tdma", "random", "all"), default="all", help="which studies to run"
+        "--part", choices=("tdma", "random", "dec", "all"), default="all", help="which to run"
     )
     parser.add_argument("--fresh", action="store_true", help="delete earlier points first")
     args = parser.parse_args(argv)
@@ -340,8 +424,13 @@ def main(argv: list[str] | None = None) -> int:
         print("\nrandom access against the closed forms\n")
         print("\n".join(lines))
         draw_closed_forms(measured)
-    if args.part == "random":
-        print("\n" + ("\n".join(bad) if bad else "every closed form holds"))
+    if args.part in ("dec", "all"):
+        lines, failed = chapter_6(args.out, args.workers, 2 if args.quick else args.seeds)
+        print("\nE2D-3 (dec_2d_3_etc) over real media\n")
+        print("\n".join(lines))
+        bad += failed
+    if args.part in ("random", "dec"):
+        print("\n" + ("\n".join(bad) if bad else "every target holds"))
         return 1 if bad else 0
     found = []
     for study, label, name, arguments in STUDIES:
