@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pyarrow as pa
@@ -75,9 +74,6 @@ from etcsim.network.queue import Queued, QueueEvent, TransmitQueue
 from etcsim.network.range_table import RangeTableLoss
 from etcsim.network.sizes import MessageSpec, check_sizes, message_bits
 from etcsim.network.summary import network_summary
-
-if TYPE_CHECKING:
-    from etcsim.engine.simulation import SeedTree
 
 __all__ = [
     "Medium",
@@ -418,12 +414,17 @@ class Medium:
         The channel, with a MAC.
     declared : Mapping of str to MessageSpec
         The model's declared message kinds (spec 07 §2.1); empty when it declares none.
-    seeds : SeedTree
-        The run's seed tree: the MAC stream of each node (jitter, back-off, the coin).
+    rngs : Mapping of int to numpy.random.Generator
+        The MAC stream of each node (`SeedTree.mac_rng`, spec 07 §5.1): jitter, back-off,
+        the p coin.
     """
 
     def __init__(
-        self, sim, spec: ChannelSpec, declared: Mapping[str, MessageSpec], seeds: SeedTree
+        self,
+        sim,
+        spec: ChannelSpec,
+        declared: Mapping[str, MessageSpec],
+        rngs: Mapping[int, np.random.Generator],
     ) -> None:
         if not spec.network:
             raise ValueError("a Medium needs a channel with a MAC, found mac model none")
@@ -431,7 +432,7 @@ class Medium:
         self.mac, self.phy = spec.mac, spec.phy
         self.declared = dict(declared)
         self._nodes = {i: _Node(TransmitQueue(spec.queue)) for i in sorted(sim.agents)}
-        self._rng = {i: seeds.mac_rng(i) for i in self._nodes}  # spec 07 §5.1
+        self._rng = rngs
         self._ids = tuple(self._nodes)
         topology = sim.topology  # the initial one: the senders of undeclared kinds
         self._n_agents = topology.n

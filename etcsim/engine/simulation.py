@@ -106,7 +106,10 @@ class Simulation:
         self.trace = Trace(network=channel.network)
         self.agents = {b.agent: HybridAgent(self, b) for b in behaviours}
         # The shared medium of spec 07 where a MAC is set; None keeps today's channel.
-        self.medium = Medium(self, channel, messages or {}, seeds) if channel.network else None
+        self.medium = None
+        if channel.network:
+            rngs = {b.agent: seeds.mac_rng(b.agent) for b in behaviours}
+            self.medium = Medium(self, channel, messages or {}, rngs)
         self._seq = dict.fromkeys(self.agents, 0)
         self._topology_events = sorted(topology_events, key=lambda ev: ev[0])
         self._progress = progress

@@ -204,6 +204,8 @@ def test_shipped_scenarios_report_no_violation(path):
     if model.startswith("dec"):
         short += ["horizon=2.0", "dec.report.tail=1.0", "dec.report.after=0"]
         short += ["dec.report.rate_after=0"]
+    if model == "traffic":
+        short.append("output.dt=1.0")
     if model == "slap":
         short += ["horizon=4.0", "slap.report.tail_start=0", "slap.report.t_check=2"]
         short += ["slap.report.encircle_start=0"]
