@@ -647,5 +647,10 @@ class SwitchedPropagator(Propagator):
             self.nonlinear._propagate_impl(seg, z0)
             return
         if dynamics is not self._dynamics:
+            finite = np.isfinite(dynamics.matrix).all() and np.isfinite(dynamics.offset).all()
+            if not (finite and np.isfinite(z0).all()):
+                # A state that diverged (a gain far beyond stability, say) reaches the linear
+                # dynamics: one line, not numpy's eigen-decomposition error.
+                raise SolverError(seg.t0, "exact LTI", "non-finite state or linear dynamics")
             self._dynamics, self._exact = dynamics, LtiPropagator(dynamics, self.scan_step)
         self._exact._propagate_impl(seg, z0)

@@ -63,3 +63,16 @@ def test_run_that_blows_up_is_one_line_exit_1(capsys, tmp_path):
     assert re.search(r" s \(agent \d\): ", err), err
     assert not (tmp_path / "run").exists()
     assert issubclass(SolverError, EtcsimError)
+
+
+def test_a_diverging_linear_run_is_one_line_exit_1(capsys, tmp_path):
+    """Periodic DEC coordination with k_c T_c = 100 diverges; the exact LTI path meets the
+    non-finite state in one line (numpy's eigen-decomposition error before)."""
+    argv = ["run", str(SCENARIOS / "dec_coordination_2d.yaml"), "--out", str(tmp_path / "run")]
+    argv += ["--set", "dec.coordination.mode=periodic", "--set", "dec.coordination.k_c=1000"]
+    status = main(argv)
+    err = capsys.readouterr().err
+    assert status == 1, err
+    assert len(err.splitlines()) == 1, err
+    assert re.match(r"error: solver exact LTI failed at t=[\d.]+ s \(agent \d\): non-finite", err)
+    assert not (tmp_path / "run").exists()
