@@ -146,6 +146,7 @@ class HybridAgent:
         self._checked: dict[int, int] = {}
         triggers = behaviour.triggers
         self._exact = [k for k, tr in enumerate(triggers) if tr.mode == "exact"]
+        self._quiet_below = {k: self._quiet_bound(k) for k in self._exact}
         self._sampled = [k for k, tr in enumerate(triggers) if tr.mode == "sampled"]
         t0 = sim.env.now
         self._sample_grid = {k: TickGrid(triggers[k].period) for k in self._sampled}
@@ -277,6 +278,8 @@ class HybridAgent:
         0.060000000000000005) is at the tick, so the documented order of one instant,
         deliveries before ticks, holds whatever the rounding of the sum.
         """
+        if self._next_tick == math.inf and not self._sample_grid and self._late is None:
+            return t  # no instants of its own (its ticks change only at its own restarts)
         tol = self.sim.solver.time_tol
         probe = t - _GRID_PROBE
         nexts = [self.behaviour.next_tick, *(g.next for g in self._sample_grid.values())]
@@ -373,7 +376,8 @@ class HybridAgent:
                 fire, forced = forced, None
             else:
                 for k in self._exact:
-                    if float(b.triggers[k].g(t, z)) >= -self._restart_tol(k, t):
+                    g = float(b.triggers[k].g(t, z))
+                    if g >= 0.0 or (g >= -self._quiet_below[k] and g >= -self._restart_tol(k, t)):
                         fire = k
                         break
                 else:
@@ -386,6 +390,17 @@ class HybridAgent:
                 return z, None, []
             self._count_firing(t, z, fire)
             z = self._apply(t, b.on_trigger(t, z, b.triggers[fire].name), "trigger")
+
+    def _quiet_bound(self, k: int) -> float:
+        """A restart tolerance no instant of exact trigger `k` exceeds: trigger_tol times its
+        threshold's ``upper`` bound where it has one (a value further below zero is quiet
+        without evaluating the threshold), else infinity."""
+        upper = getattr(self.behaviour.triggers[k].scale, "upper", None)
+        if self.behaviour.triggers[k].scale is None:
+            upper = 1.0
+        if upper is None:
+            return math.inf
+        return max(self.sim.solver.trigger_tol * abs(float(upper)), TRIGGER_TOL_FLOOR)
 
     def _restart_tol(self, k: int, t: float) -> float:
         """How far below zero exact trigger `k` may be at a restart instant and fire: the
