@@ -41,7 +41,11 @@ def _positive(text: str) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="etcsim", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="etcsim",
+        description="etcsim: simulate networks of agents that communicate when a trigger fires "
+        "(run, validate, design, info, sweep, plot, list)",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scenario and write its run folder")
     run.add_argument("scenario", help="scenario file, or the name of a shipped scenario")
@@ -67,7 +71,11 @@ def _parser() -> argparse.ArgumentParser:
     des = sub.add_parser("design", help="print the gain design and bounds of a scenario")
     des.add_argument("scenario")
     des.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
-    info = sub.add_parser("info", help="print the model's report: gain design or solvability")
+    info = sub.add_parser(
+        "info",
+        help="print the model's report: solvability conditions, gain design, optimality "
+        "checks or, with a MAC, the network and its delay bounds",
+    )
     info.add_argument("scenario")
     info.add_argument("--set", dest="overrides", action="append", default=[], metavar="K=V")
     info.add_argument("--json", action="store_true", help="print the report as JSON")
@@ -211,12 +219,16 @@ def _cmd_info(args) -> int:
 
 def _info_rows(report: dict, prefix: str = "") -> list[tuple[str, object]]:
     """The (key, value) rows of an info report: a dict that holds dicts opens into dotted keys
-    (``network.kinds.gamma``), a dict of plain values stays one row."""
+    (``network.kinds.gamma``), a list of dicts into numbered ones (``targets.1``), a dict of
+    plain values stays one row."""
     rows = []
     for key, value in report.items():
         name = f"{prefix}{key}"
         if isinstance(value, dict) and any(isinstance(v, dict) for v in value.values()):
             rows.extend(_info_rows(value, name + "."))
+        elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+            # A list of records (one per target, say): one row each, numbered from 1.
+            rows.extend(_info_rows({str(k): v for k, v in enumerate(value, 1)}, name + "."))
         else:
             rows.append((name, value))
     return rows

@@ -400,3 +400,20 @@ def test_warnings_of_a_failing_command_are_not_printed(capsys, monkeypatch):
     captured = capsys.readouterr()
     assert captured.out == "done\n"
     assert captured.err.count("RuntimeWarning: overflow encountered in multiply") == 1
+
+
+def test_info_lists_records_one_numbered_row_each(capsys):
+    """A list of per-target records (slap) reads ``targets.1 ...``, not a Python repr."""
+    assert cli.main(["info", str(SCENARIOS / "slap_sim1_a.yaml")]) == 0
+    out = capsys.readouterr().out
+    rows = {line.split("  ")[0]: line for line in out.splitlines()}
+    assert "targets.1" in rows and "bound_log_det" in rows["targets.1"]
+    assert "{" not in out and "'" not in out
+
+
+def test_help_speaks_plain_text(capsys):
+    """``--help``: no reStructuredText backticks, and info says what it reports."""
+    assert cli.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "``" not in out
+    assert "network and its delay bounds" in " ".join(out.split())
