@@ -288,8 +288,11 @@ class HybridAgent:
         for following in nexts:
             instant = following(probe)
             while instant < t - tol:
-                instant = following(instant)
-            if instant <= t + tol:
+                later = following(instant)
+                if not later > instant:
+                    break  # a next_tick that does not move on: no instant of it near t
+                instant = later
+            if t - tol <= instant <= t + tol:
                 return instant
         return t
 
