@@ -35,8 +35,8 @@ The rows of spec 07 §6.2 go to the trace (`etcsim.engine.trace.Trace` with ``ne
 Receptions that leave no row (overheard by a node that is no logical receiver, or still
 arriving at the horizon) are kept for the energy of the summary (`Medium.unrecorded`).
 
-The pure functions `delay_bounds`, `network_problems` and `delay_bound` serve validation and
-the summary.
+The pure functions `delay_bounds`, `network_problems`, `load_problem` and `network_report`
+serve validation, ``etcsim info`` and the summary (whose ``delay_bound`` is the report's).
 """
 
 from __future__ import annotations
@@ -66,7 +66,6 @@ from etcsim.network.mac import (
     schedule_problem,
     slot_fit_problem,
     slot_start,
-    tdma_delay_bound,
     window_end,
 )
 from etcsim.network.phy import airtime, check_phy, frames_problem, on_air_bits
@@ -77,7 +76,6 @@ from etcsim.network.summary import network_summary
 
 __all__ = [
     "Medium",
-    "delay_bound",
     "delay_bounds",
     "load_problem",
     "network_problems",
@@ -309,52 +307,6 @@ def load_problem(
         f"airtime per s against a capacity of {capacity:.3g} "
         f"(load {load:.3g}{', in the worst case' if worst else ''}): {fate}"
     )
-
-
-def delay_bound(
-    channel: ChannelSpec, declared: Mapping[str, MessageSpec], senders: Iterable[int]
-) -> float | None:
-    r"""The worst-case age bound :math:`\max_i \bar\Delta_i` of spec 07 §11.1, or None.
-
-    :math:`\bar\Delta_i = G_i + A_i + \tau_{\max} + d_{dec}`, :math:`A_i` the airtime of the
-    keys agent ``i`` sends (``keys`` messages of each declared kind). None without TDMA (the
-    random-access models join in part 2), without declared kinds, with ``fifo``, when the
-    guard rule fails, when some node's keys do not fit one window, when
-    :math:`\tau_{\max}` is infinite, or when a sender owns no slot.
-
-    Parameters
-    ----------
-    channel : ChannelSpec
-        The channel.
-    declared : Mapping of str to MessageSpec
-        The model's declared message kinds.
-    senders : iterable of int
-        The 0-based agents with an out-neighbour (the senders of a kind without ``senders``).
-    """
-    mac, phy = channel.mac, channel.phy
-    if not isinstance(mac, TdmaSpec) or channel.queue.policy != "newest_per_kind" or not declared:
-        return None
-    _, tau_max, _ = delay_bounds(channel)
-    if guard_problem(mac, tau_max, "") is not None:
-        return None
-    bits = _kind_bits(channel, declared)
-    senders = set(senders)
-    worst = None
-    for agent in sorted(senders | {s for spec in declared.values() for s in spec.senders or ()}):
-        keys_airtime = sum(
-            spec.keys * airtime(bits[kind], phy)
-            for kind, spec in declared.items()
-            if (agent in senders if spec.senders is None else agent in spec.senders)
-        )
-        if keys_airtime == 0.0:
-            continue
-        if agent + 1 not in mac.schedule:
-            return None
-        bound = tdma_delay_bound(agent + 1, mac, keys_airtime, tau_max, phy.decode_time)
-        if bound is None:
-            return None
-        worst = bound if worst is None else max(worst, bound)
-    return worst
 
 
 # --- the medium ---------------------------------------------------------------------------
@@ -824,6 +776,6 @@ class Medium:
             spec.phy,
             spec.energy,
             kinds=self.declared_bits(),
-            delay_bound=delay_bound(spec, self.declared, self._senders),
+            delay_bound=network_report(spec, self.declared, self._senders)["delay_bound"],
             extra_receptions=self.unrecorded(),
         )

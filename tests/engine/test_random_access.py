@@ -178,3 +178,10 @@ def test_aloha_jitter_comes_from_the_mac_stream():
     first = starts(0)
     assert 0.0 <= first[0] < 0.5 and 1.0 <= first[1] < 1.5
     assert starts(0) == first and starts(1) != first
+
+
+def test_the_summary_of_random_access_has_an_unbounded_delay():
+    """§10.1: the network block's ``delay_bound`` is §11's, Infinity for random access."""
+    sim = pair([1.0], CsmaSpec())
+    block = sim.medium.summary(sim.trace.events_table())
+    assert block["delay_bound"] == float("inf")
