@@ -28,15 +28,8 @@ def test_every_builtin_mechanism_satisfies_the_protocol(name):
     assert isinstance(mechanism, Mechanism)
     for hook in ("check", "has_positions", "behaviours", "metrics", "figures"):
         assert _parameters(getattr(mechanism, hook)) == _parameters(getattr(Mechanism, hook))[1:]
-    for hook in (
-        "info",
-        "design_report",
-        "tick_periods",
-        "sampling_period",
-        "companions",
-        "messages",
-    ):
-        if hasattr(mechanism, hook):
+    for hook in OPTIONAL_HOOKS:
+        if hook not in ("section", "message_metric") and hasattr(mechanism, hook):
             assert _parameters(getattr(mechanism, hook)) == ["scenario"], hook
 
 

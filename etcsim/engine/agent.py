@@ -398,9 +398,8 @@ class HybridAgent:
         """A restart tolerance no instant of exact trigger `k` exceeds: trigger_tol times its
         threshold's ``upper`` bound where it has one (a value further below zero is quiet
         without evaluating the threshold), else infinity."""
-        upper = getattr(self.behaviour.triggers[k].scale, "upper", None)
-        if self.behaviour.triggers[k].scale is None:
-            upper = 1.0
+        scale = self.behaviour.triggers[k].scale
+        upper = 1.0 if scale is None else getattr(scale, "upper", None)
         if upper is None:
             return math.inf
         return max(self.sim.solver.trigger_tol * abs(float(upper)), TRIGGER_TOL_FLOOR)

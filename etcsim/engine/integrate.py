@@ -450,7 +450,7 @@ class _ReintegratedStep:
         from scipy import integrate
 
         p = self.propagator
-        step = integrate.DOP853(
+        step = getattr(integrate, p.method)(
             p.fun, self.t_old, self.y_old, t, rtol=p.rtol, atol=p.atol, max_step=p.max_step,
             first_step=t - self.t_old,
         )  # fmt: skip

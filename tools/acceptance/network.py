@@ -54,6 +54,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pyarrow.parquet as pq
+from seeded_sweep import sweep_seeds
 
 from etcsim.network import (
     aloha_pure,
@@ -105,6 +106,16 @@ class Point:
         return "periodic" not in self.label
 
 
+def sweep(name: str, folder: Path, workers: int, *arguments: str) -> list[dict]:
+    """``etcsim sweep`` of ``scenarios/<name>.yaml`` with `arguments` into `folder`: the rows
+    of its ``summary.parquet``."""
+    scenario = str(ROOT / "scenarios" / f"{name}.yaml")
+    command = [sys.executable, "-m", "etcsim", "sweep", scenario, "--workers", str(workers)]
+    command += ["--out", str(folder), *arguments]
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    return pq.read_table(folder / "summary.parquet").to_pylist()
+
+
 def points(name: str, arguments: tuple[str, ...] | None, out: Path, workers: int) -> list[Path]:
     """The run folders of `name` with `arguments`: ``etcsim sweep`` over the scenario's own
     ``sweep:`` block (None) or over the ``--grid``/``--zip`` in `arguments` (the block
@@ -116,13 +127,8 @@ def points(name: str, arguments: tuple[str, ...] | None, out: Path, workers: int
         command = [sys.executable, "-m", "etcsim", "run", scenario, "--out", str(folder)]
         subprocess.run([*command, *arguments], check=True, stdout=subprocess.DEVNULL)
         return [folder]
-    command = [sys.executable, "-m", "etcsim", "sweep", scenario, "--workers", str(workers)]
-    command += ["--out", str(folder)]
-    if arguments is not None:
-        command += ["--set", "sweep=null", *arguments]
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    table = pq.read_table(folder / "summary.parquet", columns=["point"]).to_pylist()
-    return [folder / "points" / row["point"] for row in table]
+    dropped = () if arguments is None else ("--set", "sweep=null", *arguments)
+    return [folder / "points" / row["point"] for row in sweep(name, folder, workers, *dropped)]
 
 
 def bounds(folder: Path) -> dict:
@@ -270,17 +276,7 @@ def closed_forms(out: Path, workers: int, seeds: int) -> tuple[list[str], list[s
     ]
     bad, measured = [], {}
     for name, (label, target, tolerance) in RANDOM_ACCESS.items():
-        folder = out / f"{name}-seeds"
-        command = [
-            sys.executable,
-            "-m",
-            "etcsim",
-            "sweep",
-            str(ROOT / "scenarios" / f"{name}.yaml"),
-        ]
-        command += ["--seeds", str(seeds), "--workers", str(workers), "--out", str(folder)]
-        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-        rows = pq.read_table(folder / "summary.parquet").to_pylist()
+        rows = sweep(name, out / f"{name}-seeds", workers, "--seeds", str(seeds))
         by_point: dict = {}
         for row in rows:
             g = round(row["traffic.rate"] * N_SENDERS * T_AIR, 6)
@@ -362,22 +358,10 @@ def chapter_6(out: Path, workers: int, seeds: int) -> tuple[list[str], list[str]
     lines = ["| channel | " + " | ".join(columns) + " |", "|---" * (len(columns) + 1) + "|"]
     bad = []
     for name, label in CHAPTER_6.items():
-        folder = out / f"{name}-seeds"
-        command = [
-            sys.executable,
-            "-m",
-            "etcsim",
-            "sweep",
-            str(ROOT / "scenarios" / f"{name}.yaml"),
-        ]
-        command += ["--seeds", f"range(10, {10 + seeds})", "--set", "sweep=null"]
-        command += ["--workers", str(workers), "--out", str(folder)]
-        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-        rows = pq.read_table(folder / "summary.parquet", columns=["point", "seed"]).to_pylist()
+        folders = sweep_seeds(name, list(range(10, 10 + seeds)), workers, out)
         values: dict[str, list] = {c: [] for c in columns}
-        bound = bounds(folder / "points" / rows[0]["point"]) if "tdma" in name else None
-        for row in rows:
-            point = folder / "points" / row["point"]
+        bound = bounds(next(iter(folders.values()))) if "tdma" in name else None
+        for seed, point in folders.items():
             summary = json.loads((point / "summary.json").read_text())
             events = pq.read_table(point / "events.parquet", columns=["kind", "msg_kind"])
             for c, read in columns.items():
@@ -388,12 +372,10 @@ def chapter_6(out: Path, workers: int, seeds: int) -> tuple[list[str], list[str]
                     pc.equal(kinds, "deliver"), pc.equal(events.column("msg_kind"), "dekf")
                 )
                 if summary["network"]["totals"]["staleness_max"] > bound["delay"]:
-                    bad.append(f"{name} seed {row['seed']}: staleness above the age bound")
-                if (
-                    summary["totals"]["drops"]
-                    or summary["metrics"]["dekf_late"] != pc.sum(delivered).as_py()
-                ):
-                    bad.append(f"{name} seed {row['seed']}: drops, or a DEKF pair on time")
+                    bad.append(f"{name} seed {seed}: staleness above the age bound")
+                late = summary["metrics"]["dekf_late"]
+                if summary["totals"]["drops"] or late != pc.sum(delivered).as_py():
+                    bad.append(f"{name} seed {seed}: drops, or a DEKF pair on time")
         cells = []
         for c in columns:
             got = [v for v in values[c] if v is not None]
